@@ -365,29 +365,33 @@ def _reduce_state(y_full: np.ndarray, keep: np.ndarray, n: int) -> np.ndarray:
     return y
 
 
-def batches(problem: RideProblem, VL: int) -> list[LaneBatch]:
-    """Realizations in batches of VL lanes; the last batch is padded with copies of its first lane."""
+def batch(problem: RideProblem, VL: int, a: int) -> LaneBatch:
+    """The VL lanes from realization a on; a last batch is padded with copies of its first lane."""
     R, n = problem.profile.n_realizations, problem.kernel_system.n_dof
-    out = []
-    for a in range(0, R, VL):
-        index = np.arange(a, a + VL)
-        real = np.minimum(index, R - 1)
-        real = np.where(index < R, real, a)
-        prof = np.ascontiguousarray(problem.profile.heights[real].transpose(1, 2, 0))
-        y = private_zeros(VL * problem.y0.shape[1])  # the state, written every step by the batch's thread
-        y[:] = problem.y0[real].T.reshape(-1)
-        out.append(LaneBatch(np.where(index < R, index, -1), prof, y, n))
-    return out
+    index = np.arange(a, a + VL)
+    real = np.minimum(index, R - 1)
+    real = np.where(index < R, real, a)
+    prof = np.ascontiguousarray(problem.profile.heights[real].transpose(1, 2, 0))
+    y = private_zeros(VL * problem.y0.shape[1])  # the state, written every step by the batch's thread
+    y[:] = problem.y0[real].T.reshape(-1)
+    return LaneBatch(np.where(index < R, index, -1), prof, y, n)
 
 
 def run_batches(problem: RideProblem, integrate_batch, VL: int, threads: int | None):
-    """Call ``integrate_batch(batch) -> LaneOutputs`` for every batch, in threads."""
-    work = batches(problem, VL)
-    workers = max(1, min(threads or os.cpu_count() or 1, len(work)))
+    """Call ``integrate_batch(batch) -> LaneOutputs`` for every batch, in threads. Each thread
+    also cuts its batches out of the profile (a copy into lane order, which NumPy does without
+    the GIL), so that work is shared too."""
+    starts = range(0, problem.profile.n_realizations, VL)
+    workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
+
+    def one(a):
+        b = batch(problem, VL, a)
+        return b, integrate_batch(b)
+
     if workers == 1:
-        return [(b, integrate_batch(b)) for b in work]
+        return [one(a) for a in starts]
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(zip(work, pool.map(integrate_batch, work), strict=True))
+        return list(pool.map(one, starts))
 
 
 def assemble(problem: RideProblem, parts, report: IntegrationReport, seeds) -> tuple[EnsembleResult, list | None]:

@@ -150,6 +150,22 @@ def fill_rails(prof, tracks, ti, rails, tag):
 
 
 @_inline
+def fill_moved_rails(prof, tracks, ti, last, rails, tag):
+    """``fill_rails`` for the slippers whose segment is not the one ``last`` says the rails hold
+    (a slipper stays on a segment for 1/Δ-th of the steps: ten in SLEDYNE mode); updates ``last``."""
+    VL = len(tag)
+    for s in range(N_SLOTS):
+        if ti[s] != last[s]:
+            last[s] = ti[s]
+            p0 = prof[tracks[s], ti[s]]
+            p1 = prof[tracks[s], ti[s] + 1]
+            for b in range(VL):
+                rails[(2 * s) * VL + b] = p0[b]
+            for b in range(VL):
+                rails[(2 * s + 1) * VL + b] = p1[b]
+
+
+@_inline
 def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, full, no_sign_change):
     """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40).
 
@@ -169,54 +185,88 @@ def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, ful
 
 
 @_inline
-def _accelerations(y, f, b, VL, fr0, fr1, modal, sinv):
+def rail_at(rails, ro, s, b, VL, frac, v, inv_sp):
+    """Slipper s's rail height Y_s (eq. 44) and the slope term v·Y'_s of its damper rate, lane b.
+
+    ``rails`` holds the heights y_0, y_1 around each slipper from row offset ``ro`` (``fill_rails``)."""
+    a = rails[ro + (2 * s) * VL + b]
+    dy = rails[ro + (2 * s + 1) * VL + b] - a
+    return a + dy * frac, v * (dy * inv_sp)
+
+
+@_inline
+def _slipper_at(z, th, zd, thd, rail, slope, lev, k, c, gap):
+    """(spring, damper, total, state) of one slipper at lever ``lev`` over rail height ``rail``."""
+    r = z + lev * th - rail
+    rate = zd + lev * thd - slope
+    st = contact_state(r, gap)
+    sp, dm, tot = slipper_force(r, rate, k, c, gap, st)
+    return sp, dm, tot, st
+
+
+@_inline
+def _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv):
     """M η̈ = (F1, F2, G − Cq̇ − Kq) by the Schur complement of the diagonal elastic block:
-    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f for lane b."""
+    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f (from row
+    offset ``fo``) for lane b of the state y (from ``yo``)."""
     kq, cq, gq, dq, b0, b1, w0, w1 = modal
     k = len(kq)
     n = k + 2
     for j in range(k):
-        ge = dq[j] * (gq[j] - cq[j] * y[(n + 2 + j) * VL + b] - kq[j] * y[(2 + j) * VL + b])
-        f[(n + 2 + j) * VL + b] = ge
+        ge = dq[j] * (gq[j] - cq[j] * y[yo + (n + 2 + j) * VL + b] - kq[j] * y[yo + (2 + j) * VL + b])
+        f[fo + (n + 2 + j) * VL + b] = ge
         fr0 -= b0[j] * ge
         fr1 -= b1[j] * ge
     az = sinv[0] * fr0 + sinv[1] * fr1
     ath = sinv[2] * fr0 + sinv[3] * fr1
-    f[n * VL + b] = az
-    f[(n + 1) * VL + b] = ath
+    f[fo + n * VL + b] = az
+    f[fo + (n + 1) * VL + b] = ath
     for j in range(k):
-        f[(n + 2 + j) * VL + b] -= w0[j] * az + w1[j] * ath
+        f[fo + (n + 2 + j) * VL + b] -= w0[j] * az + w1[j] * ath
     for i in range(n):
-        f[i * VL + b] = y[(n + i) * VL + b]
+        f[fo + i * VL + b] = y[yo + (n + i) * VL + b]
+
+
+@_inline
+def evaluate_lane(y, yo, f, fo, ws, wo, b, VL, rail, slope, f_s, m_s, slip, modal, sinv, full):
+    """f = dy/dt of lane b (eqs. 16-19, 33, 40) in the contact states r decides, given the rail
+    height and slope term under each slipper (4-tuples, ``rail_at``). Writes each slipper's total
+    into ``ws`` and, when ``full``, its spring, damper, state and rail height too (the observer's)."""
+    lev, kst, cst, gap, _, _, _ = slip
+    n = len(modal[0]) + 2
+    z, th, zd, thd = y[yo + b], y[yo + VL + b], y[yo + n * VL + b], y[yo + (n + 1) * VL + b]
+    fr0, fr1 = f_s, m_s
+    for s in range(N_SLOTS):
+        sp, dm, tot, st = _slipper_at(z, th, zd, thd, rail[s], slope[s], lev[s], kst[s], cst[s], gap[s])
+        if full:
+            ws[wo + (5 * s + W_SPRING) * VL + b] = sp
+            ws[wo + (5 * s + W_DAMPER) * VL + b] = dm
+            ws[wo + (5 * s + W_STATE) * VL + b] = st
+            ws[wo + (5 * s + W_RAIL) * VL + b] = rail[s]
+        ws[wo + (5 * s + W_TOTAL) * VL + b] = tot
+        fr0 += tot
+        fr1 += lev[s] * tot
+    _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv)
+
+
+@_inline
+def rails_lane(rails, ro, b, VL, shared):
+    """(rail heights, slope terms) under the four slippers for lane b (``rail_at``)."""
+    v, inv_sp, _, _, fr_0, fr_1, fr_2, fr_3 = shared
+    r0, s0 = rail_at(rails, ro, 0, b, VL, fr_0, v, inv_sp)
+    r1, s1 = rail_at(rails, ro, 1, b, VL, fr_1, v, inv_sp)
+    r2, s2 = rail_at(rails, ro, 2, b, VL, fr_2, v, inv_sp)
+    r3, s3 = rail_at(rails, ro, 3, b, VL, fr_3, v, inv_sp)
+    return (r0, r1, r2, r3), (s0, s1, s2, s3)
 
 
 @_inline
 def _evaluate_natural(y, f, rails, ws, tag, shared, slip, modal, sinv, full):
     VL = len(tag)
-    lev, kst, cst, gap, _, _, _ = slip
-    n = len(modal[0]) + 2
-    v, inv_sp, f_s, m_s, fr_0, fr_1, fr_2, fr_3 = shared
-    frac = (fr_0, fr_1, fr_2, fr_3)
+    f_s, m_s = shared[2], shared[3]
     for b in range(VL):
-        z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
-        fr0, fr1 = f_s, m_s
-        for s in range(N_SLOTS):
-            a = rails[(2 * s) * VL + b]
-            dy = rails[(2 * s + 1) * VL + b] - a
-            rail = a + dy * frac[s]
-            r = z + lev[s] * th - rail
-            rate = zd + lev[s] * thd - v * (dy * inv_sp)
-            st = contact_state(r, gap[s])
-            sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
-            if full:
-                ws[(5 * s + W_SPRING) * VL + b] = sp
-                ws[(5 * s + W_DAMPER) * VL + b] = dm
-                ws[(5 * s + W_STATE) * VL + b] = st
-                ws[(5 * s + W_RAIL) * VL + b] = rail
-            ws[(5 * s + W_TOTAL) * VL + b] = tot
-            fr0 += tot
-            fr1 += lev[s] * tot
-        _accelerations(y, f, b, VL, fr0, fr1, modal, sinv)
+        rail, slope = rails_lane(rails, 0, b, VL, shared)
+        evaluate_lane(y, 0, f, 0, ws, 0, b, VL, rail, slope, f_s, m_s, slip, modal, sinv, full)
 
 
 @_jit
@@ -249,7 +299,7 @@ def _evaluate_general(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, fr
             ws[(5 * s + W_TOTAL) * VL + b] = tot
             fr0 += tot
             fr1 += lev[s] * tot
-        _accelerations(y, f, b, VL, fr0, fr1, modal, sinv)
+        _accelerations(y, 0, f, 0, b, VL, fr0, fr1, modal, sinv)
 
 
 @_inline
@@ -265,38 +315,80 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
     loose there and would on ~16 %).
     """
     VL = len(tag)
-    _, _, _, _, invk, _, _ = slip
-    n = len(node_bound)
     counting = (h > 0.0) * 1.0
     flagged = 0
     for b in range(VL):
-        acc = 0.0
-        est = obs[O_NODE_REF * VL + b]
-        for j in range(n):
-            fj = f[(n + j) * VL + b]
-            acc += abs(fj)
-            est += node_bound[j] * abs(fj - obs[(O_XREF + j) * VL + b])
-        worst = 0.0
-        for s in range(N_SLOTS):
-            d = abs(ws[(5 * s + W_SPRING) * VL + b]) * invk[s]
-            worst = d if d > worst else worst
-        for j in range(2, n):
-            d = abs(y[j * VL + b]) * node_bound[j]
-            worst = d if d > worst else worst
-        obs[O_NODE_NOW * VL + b] = est
-        flag = (est > obs[O_NODE * VL + b]) * 1.0
-        flag += 1.0 - (acc < np.inf) * 1.0
-        flag += 1.0 - (worst <= bound) * 1.0
-        for s in range(N_SLOTS):
-            tot = ws[(5 * s + W_TOTAL) * VL + b]
-            st = ws[(5 * s + W_STATE) * VL + b]
-            flag += abs(tot) > obs[(O_PEAK + s) * VL + b]
-            obs[(O_CONTACT + s) * VL + b] += counting * h * abs(st)
-            obs[(O_IMPACTS + s) * VL + b] += counting * (st != obs[(O_PREV + s) * VL + b]) * abs(st)
-            obs[(O_PREV + s) * VL + b] = st
-        obs[O_FLAG * VL + b] = flag
-        flagged += flag > 0.0
+        flagged += observe_lane(y, 0, f, 0, ws, 0, obs, 0, b, VL, h, counting, slip, node_bound, bound) > 0.0
     return flagged
+
+
+@_inline
+def observe_lane(y, yo, f, fo, ws, wo, obs, oo, b, VL, h, counting, slip, node_bound, bound):
+    """``observe_lanes`` for lane b, arrays from row offsets yo, fo, wo, oo; returns its flag."""
+    invk = slip[4]
+    n = len(node_bound)
+    est = obs[oo + O_NODE_REF * VL + b]
+    plain = 0.0
+    for j in range(n):
+        fj = f[fo + (n + j) * VL + b]
+        plain += node_bound[j] * abs(fj)
+        est += node_bound[j] * abs(fj - obs[oo + (O_XREF + j) * VL + b])
+    est = plain if plain < est else est  # both bound max_i|A_i·η̈|: the tighter one
+    worst = 0.0
+    for s in range(N_SLOTS):
+        d = abs(ws[wo + (5 * s + W_SPRING) * VL + b]) * invk[s]
+        worst = d if d > worst else worst
+    for j in range(2, n):
+        d = abs(y[yo + j * VL + b]) * node_bound[j]
+        worst = d if d > worst else worst
+    obs[oo + O_NODE_NOW * VL + b] = est
+    flag = 1.0 - (est <= obs[oo + O_NODE * VL + b]) * 1.0  # also when an η̈_j is not finite: est is not
+    flag += 1.0 - (worst <= bound) * 1.0
+    for s in range(N_SLOTS):
+        tot = ws[wo + (5 * s + W_TOTAL) * VL + b]
+        st = ws[wo + (5 * s + W_STATE) * VL + b]
+        flag += abs(tot) > obs[oo + (O_PEAK + s) * VL + b]
+        obs[oo + (O_CONTACT + s) * VL + b] += counting * h * abs(st)
+        obs[oo + (O_IMPACTS + s) * VL + b] += counting * (st != obs[oo + (O_PREV + s) * VL + b]) * abs(st)
+        obs[oo + (O_PREV + s) * VL + b] = st
+    obs[oo + O_FLAG * VL + b] = flag
+    return flag
+
+
+@_inline
+def _abs_max(x, N):
+    """max_i |x_i| (0 for N = 0) without a branch per element: four running maxima side by side
+    (independent, so they overlap), then the largest of them. The order does not change a max."""
+    m0 = m1 = m2 = m3 = 0.0
+    i = 0
+    while i + 4 <= N:
+        a0, a1, a2, a3 = abs(x[i]), abs(x[i + 1]), abs(x[i + 2]), abs(x[i + 3])
+        m0 = a0 if a0 > m0 else m0
+        m1 = a1 if a1 > m1 else m1
+        m2 = a2 if a2 > m2 else m2
+        m3 = a3 if a3 > m3 else m3
+        i += 4
+    while i < N:
+        a0 = abs(x[i])
+        m0 = a0 if a0 > m0 else m0
+        i += 1
+    m0 = m1 if m1 > m0 else m0
+    m2 = m3 if m3 > m2 else m2
+    return m2 if m2 > m0 else m0
+
+
+@_jit
+def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
+    """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. A function of its
+    own (not inlined): in ``observe_slow``'s register pressure the loop reloaded its strides.
+    ``node_bound`` only gives the compile-time k+2, so the inner loop unrolls."""
+    n, N = len(node_bound), nodes_t.shape[1]
+    for i in range(N):  # vectorized over the mass points; the k+2 terms unroll
+        a = 0.0
+        for j in range(n):
+            a += nodes_t[j, i] * f[(n + j) * VL + b]
+        nacc[i] = a
+    return _abs_max(nacc, N)
 
 
 @_jit
@@ -308,7 +400,6 @@ def observe_slow(t, y, f, ws, obs, tag, slip, nodes_t, nacc, node_bound, bound, 
     VL = len(tag)
     _, _kst, _, _, invk, _, _ = slip
     n = len(node_bound)
-    N = nodes_t.shape[1]
     fresh = 0
     for b in range(VL):
         if obs[O_FLAG * VL + b] == 0.0 or status[b] != 0:
@@ -349,16 +440,11 @@ def observe_slow(t, y, f, ws, obs, tag, slip, nodes_t, nacc, node_bound, bound, 
                 for j in range(n):
                     peak_acc[s, j, b] = f[(n + j) * VL + b]
         if obs[O_NODE_NOW * VL + b] > obs[O_NODE * VL + b]:
-            for i in range(N):  # vectorized over the mass points; the k+2 terms unroll
-                a = 0.0
-                for j in range(n):
-                    a += nodes_t[j, i] * f[(n + j) * VL + b]
-                nacc[i] = a
-            best, where = 0.0, 0
-            for i in range(N):
-                if abs(nacc[i]) > best:
-                    best, where = abs(nacc[i]), i
+            best = _node_accelerations(nodes_t, f, b, VL, nacc, node_bound)
             if best > node_max[N_ABS, b]:
+                where = 0
+                while abs(nacc[where]) != best:  # the first mass point with it
+                    where += 1
                 node_max[N_ABS, b] = best
                 node_max[N_SIGNED, b] = nacc[where]
                 node_max[N_INDEX, b] = where

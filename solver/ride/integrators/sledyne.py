@@ -30,6 +30,7 @@ from solver.ride.kernel import (
     T_V,
     T_X,
     evaluate,
+    fill_moved_rails,
     fill_rails,
     observe_lanes,
     observe_slow,
@@ -91,6 +92,7 @@ def scratch(n2: int, VL: int) -> tuple:
         private_zeros(4 + N_SLOTS),  # tf
         private_zeros(N_SLOTS, dtype=np.int64),  # ti
         seg,
+        private_zeros(N_SLOTS, dtype=np.int64),  # last: the segments the rails hold
     )
 
 
@@ -117,14 +119,35 @@ def _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, 
 
 
 @_jit
-def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t0, h, n_steps, prof, vel,
+def _fill_schedule(t0, h, vel, loads, load_consts, inv_spacing, offsets, n_stations, seg, tf, ti):
+    for step in range(tf.shape[0]):
+        time_info(t0 + step * h, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg, tf[step], ti[step])
+
+
+def step_schedule(problem) -> tuple[np.ndarray, np.ndarray]:
+    """``time_info`` at every step time t0 + step·h: what all lanes of all batches share, worked out
+    once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``;
+    read-only in the batches' threads."""
+    K = problem.inputs
+    tf = np.empty((problem.n_steps + 1, T_FRAC + N_SLOTS))
+    ti = np.empty((problem.n_steps + 1, N_SLOTS), dtype=np.int64)
+    seg = np.full(N_SLOTS, -1, dtype=np.int64)  # look every segment up
+    _fill_schedule(problem.t0, problem.h, K.vel, K.loads, K.load_consts, problem.inv_spacing, K.slip[6],
+                   problem.profile.n_stations, seg, tf, ti)  # fmt: skip
+    return tf, ti
+
+
+@_jit
+def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, tag, t0, h, n_steps, prof, vel,
                loads, load_consts, inv_spacing, slip, modal, sinv, no_sign_change, nodes, nacc, node_bound, bound,
-               obs, peak, peak_acc, node_max, status, div, every, hist_t, hist_y, hist_s):  # fmt: skip
+               obs, peak, peak_acc, node_max, status, div, every, hist_t, hist_y, hist_s, sched_f, sched_i):  # fmt: skip
     """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``.
 
+    ``sched_f``, ``sched_i``: the shared values at every step (``step_schedule``).
     Returns the number of steps taken (fewer when every lane diverged).
     """
     VL = len(tag)
+    last[:] = -1  # the segments the rails hold (none yet): fill_moved_rails
     tracks, offsets = slip[5], slip[6]
     n_st = prof.shape[1]
     n_diverged = 0
@@ -150,8 +173,11 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t0
         if step <= 3:  # classical RK4 start (a call: three steps a ride, and a smaller loop to compile)
             sh = _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, prof, vel, loads,
                             load_consts, inv_spacing, slip, modal, sinv, no_sign_change)  # fmt: skip
+            X1 = tf[T_X]
         else:
-            sh = at(t1)
+            fill_moved_rails(prof, tracks, sched_i[step], last, rails, tag)
+            sh = _shared(sched_f[step], inv_spacing)
+            X1 = sched_f[step, T_X]
             predict(yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
             evaluate(yp, fp, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
             correct(y, fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
@@ -162,7 +188,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t0
         if n_diverged == VL:
             return step
         if every > 0 and step % every == 0:
-            record(step // every, t1, tf[T_X], y, fnew, ws, tag, hist_t, hist_y, hist_s)
+            record(step // every, t1, X1, y, fnew, ws, tag, hist_t, hist_y, hist_s)
     return n_steps
 
 
@@ -175,13 +201,15 @@ def integrate(problem, run_lanes, seeds):
     every = problem.history_every
     n_samples = problem.n_steps // every + 1 if every > 0 else 0
 
+    sched = step_schedule(problem)
+
     def chunk(batch):
         n2, VL = 2 * problem.kernel_system.n_dof, batch.lanes
         out = batch.outputs(n_samples)
         steps = ride_batch(batch.y, *scratch(n2, VL), batch.tag, problem.t0, problem.h, problem.n_steps,
                            batch.profile, K.vel, K.loads, K.load_consts, problem.inv_spacing, K.slip, K.modal,
                            K.sinv, K.no_sign_change, K.nodes, private_zeros(K.nodes.shape[1]), K.node_bound, problem.bound, out.obs, out.peak, out.peak_acc,
-                           out.node_max, out.status, out.div, every, out.hist_t, out.hist_y, out.hist_s)  # fmt: skip
+                           out.node_max, out.status, out.div, every, out.hist_t, out.hist_y, out.hist_s, *sched)  # fmt: skip
         out.rows = steps // every + 1 if every > 0 else 0
         return out
 
