@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
@@ -24,7 +25,7 @@ from solver.rail.profile import RailProfile
 from solver.ride.buffers import private_zeros
 from solver.ride.equations import RideSystem, Velocity
 from solver.ride.errors import RideDivergenceError, RideInputError
-from solver.ride.kernel import N_SLOTS, O_CONTACT, O_IMPACTS, OBS_ROWS
+from solver.ride.kernel import N_SLOTS, O_CONTACT, O_IMPACTS, OBS_ROWS, profile_lanes
 from solver.ride.results import EnsembleResult, IntegrationReport, RideHistory, RideResult, divergence_message
 
 BATCH_LANES = 16  # lanes of a compiled ensemble batch (one variant is compiled per lane count)
@@ -186,7 +187,7 @@ class LaneBatch:
     """VL lanes of realizations: ``index`` into the problem's realizations (−1 for padding)."""
 
     index: np.ndarray
-    profile: np.ndarray  # (tracks, stations, VL)
+    profile: np.ndarray | None  # (tracks, stations, VL); None once the batch is integrated
     y: np.ndarray  # (2n·VL,) lanes innermost
     n_dof: int
 
@@ -365,28 +366,38 @@ def _reduce_state(y_full: np.ndarray, keep: np.ndarray, n: int) -> np.ndarray:
     return y
 
 
-def batch(problem: RideProblem, VL: int, a: int) -> LaneBatch:
-    """The VL lanes from realization a on; a last batch is padded with copies of its first lane."""
+def batch(problem: RideProblem, VL: int, a: int, profile: np.ndarray | None = None) -> LaneBatch:
+    """The VL lanes from realization a on; a last batch is padded with copies of its first lane.
+    ``profile``: a (tracks, stations, VL) array to cut the rails into (else a new one)."""
     R, n = problem.profile.n_realizations, problem.kernel_system.n_dof
     index = np.arange(a, a + VL)
     real = np.minimum(index, R - 1)
     real = np.where(index < R, real, a)
-    prof = np.ascontiguousarray(problem.profile.heights[real].transpose(1, 2, 0))
+    heights = np.ascontiguousarray(problem.profile.heights)
+    shape = (heights.shape[1], heights.shape[2], VL)
+    prof = profile if profile is not None and profile.shape == shape else np.empty(shape)
+    profile_lanes(heights, real, prof)
     y = private_zeros(VL * problem.y0.shape[1])  # the state, written every step by the batch's thread
     y[:] = problem.y0[real].T.reshape(-1)
     return LaneBatch(np.where(index < R, index, -1), prof, y, n)
 
 
 def run_batches(problem: RideProblem, integrate_batch, VL: int, threads: int | None):
-    """Call ``integrate_batch(batch) -> LaneOutputs`` for every batch, in threads. Each thread
-    also cuts its batches out of the profile (a copy into lane order, which NumPy does without
-    the GIL), so that work is shared too."""
+    """Call ``integrate_batch(batch) -> LaneOutputs`` for every batch, in threads, and return
+    [(batch, outputs)] in realization order; the batches' ``profile`` is dropped (None) then.
+
+    Each thread cuts its own batches out of the profile (compiled, without the GIL), into one
+    array it reuses: a fresh 2.5 MB array per batch cost its page faults, ~2 ms a batch."""
     starts = range(0, problem.profile.n_realizations, VL)
     workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
+    local = threading.local()
 
     def one(a):
-        b = batch(problem, VL, a)
-        return b, integrate_batch(b)
+        b = batch(problem, VL, a, getattr(local, "profile", None))
+        local.profile = b.profile
+        out = integrate_batch(b)
+        b.profile = None  # the array goes on to the thread's next batch
+        return b, out
 
     if workers == 1:
         return [one(a) for a in starts]

@@ -139,30 +139,41 @@ def time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg,
 @_inline
 def fill_rails(prof, tracks, ti, rails, tag):
     """Copy the rail heights around each slipper (eq. 44's y_0, y_1) for every lane."""
-    VL = len(tag)
     for s in range(N_SLOTS):
-        p0 = prof[tracks[s], ti[s]]
-        p1 = prof[tracks[s], ti[s] + 1]
-        for b in range(VL):
-            rails[(2 * s) * VL + b] = p0[b]
-        for b in range(VL):
-            rails[(2 * s + 1) * VL + b] = p1[b]
+        _fill_slipper_rails(prof, tracks[s], ti[s], s, rails, tag)
+
+
+@_inline
+def _fill_slipper_rails(prof, track, i, s, rails, tag):
+    """Rail heights at stations i, i+1 of ``track`` for every lane; ``prof`` is (tracks, stations, VL)."""
+    VL = len(tag)
+    p0 = prof[track, i]
+    p1 = prof[track, i + 1]
+    for b in range(VL):
+        rails[(2 * s) * VL + b] = p0[b]
+    for b in range(VL):
+        rails[(2 * s + 1) * VL + b] = p1[b]
+
+
+@_jit
+def profile_lanes(heights, real, prof):
+    """prof[track, station, lane] = heights[real[lane], track, station]: a batch's realizations with
+    the lanes innermost, as the kernel reads them (compiled, so the threads that cut their batches
+    share no lock)."""
+    for tr in range(heights.shape[1]):
+        for i in range(heights.shape[2]):
+            for b in range(real.shape[0]):  # written in order; read as one stream per lane
+                prof[tr, i, b] = heights[real[b], tr, i]
 
 
 @_inline
 def fill_moved_rails(prof, tracks, ti, last, rails, tag):
     """``fill_rails`` for the slippers whose segment is not the one ``last`` says the rails hold
     (a slipper stays on a segment for 1/Δ-th of the steps: ten in SLEDYNE mode); updates ``last``."""
-    VL = len(tag)
     for s in range(N_SLOTS):
         if ti[s] != last[s]:
             last[s] = ti[s]
-            p0 = prof[tracks[s], ti[s]]
-            p1 = prof[tracks[s], ti[s] + 1]
-            for b in range(VL):
-                rails[(2 * s) * VL + b] = p0[b]
-            for b in range(VL):
-                rails[(2 * s + 1) * VL + b] = p1[b]
+            _fill_slipper_rails(prof, tracks[s], ti[s], s, rails, tag)
 
 
 @_inline
@@ -392,13 +403,14 @@ def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
 
 
 @_jit
-def observe_slow(t, y, f, ws, obs, tag, slip, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
+def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
     """Scalar pass for flagged lanes: Table 2's peaks with η̈, the largest node acceleration,
     divergence. ``nodes_t`` is the node matrix transposed ((k+2) × N) and ``nacc`` an N-scratch,
-    so the N accelerations of a lane are computed mass points innermost (vectorized). Returns
-    the number of lanes that diverged now."""
+    so the N accelerations of a lane are computed mass points innermost (vectorized). ``invk``
+    is the slippers' 1/k_s (``slip[4]``). Returns the number of lanes that diverged now.
+
+    A call passes every tuple element by value, so it takes 1/k_s rather than all of ``slip``."""
     VL = len(tag)
-    _, _kst, _, _, invk, _, _ = slip
     n = len(node_bound)
     fresh = 0
     for b in range(VL):

@@ -153,7 +153,9 @@ def ride_lane(y, fh, work, rails, ws, modes, tf, ti, seg, tag, pieces, piece_seg
         modes[s] = ws[5 * s + W_STATE] if gap[s] > 0.0 else (1.0 if ws[5 * s + W_STATE] >= 0.0 else -1.0)
     evaluate(y, fh[0], rails, ws, modes, tag, sh, slip, modal, sinv, True, True, no_sign_change)
     observe_lanes(t, 0.0, y, fh[0], ws, obs, tag, slip, node_bound, bound)
-    observe_slow(t, y, fh[0], ws, obs, tag, slip, nodes, nacc, node_bound, bound, peak, peak_acc, node_max, status, div)
+    observe_slow(
+        t, y, fh[0], ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak, peak_acc, node_max, status, div
+    )
     rows = 0
     next_sample = t
     if sample_dt > 0.0:
@@ -241,7 +243,7 @@ def ride_lane(y, fh, work, rails, ws, modes, tf, ti, seg, tag, pieces, piece_seg
                 sh = _at(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti, prof, tracks, rails, tag)
                 evaluate(y, fh[cur], rails, ws, modes, tag, sh, slip, modal, sinv, True, True, no_sign_change)
                 observe_lanes(t, h_taken, y, fh[cur], ws, obs, tag, slip, node_bound, bound)
-                if observe_slow(t, y, fh[cur], ws, obs, tag, slip, nodes, nacc, node_bound, bound, peak, peak_acc,
+                if observe_slow(t, y, fh[cur], ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak, peak_acc,
                                 node_max, status, div):  # fmt: skip
                     counts[0], counts[1], counts[2] = steps, events, rows
                     return
@@ -255,7 +257,7 @@ def ride_lane(y, fh, work, rails, ws, modes, tf, ti, seg, tag, pieces, piece_seg
             k += 1
             stuck = 0
             observe_lanes(t, h, y, fh[cur], ws, obs, tag, slip, node_bound, bound)
-            if observe_slow(t, y, fh[cur], ws, obs, tag, slip, nodes, nacc, node_bound, bound, peak, peak_acc,
+            if observe_slow(t, y, fh[cur], ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak, peak_acc,
                             node_max, status, div):  # fmt: skip
                 counts[0], counts[1], counts[2] = steps, events, rows
                 return

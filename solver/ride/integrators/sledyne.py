@@ -160,7 +160,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
     sh = at(t0)
     evaluate(y, fh[0], rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
     observe_lanes(t0, 0.0, y, fh[0], ws, obs, tag, slip, node_bound, bound)
-    n_diverged += observe_slow(t0, y, fh[0], ws, obs, tag, slip, nodes, nacc, node_bound, bound, peak, peak_acc,
+    n_diverged += observe_slow(t0, y, fh[0], ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak, peak_acc,
                                node_max, status, div)  # fmt: skip
     if every > 0:
         record(0, t0, tf[T_X], y, fh[0], ws, tag, hist_t, hist_y, hist_s)
@@ -183,7 +183,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
             correct(y, fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
         evaluate(y, fnew, rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
         if observe_lanes(t1, h, y, fnew, ws, obs, tag, slip, node_bound, bound):
-            n_diverged += observe_slow(t1, y, fnew, ws, obs, tag, slip, nodes, nacc, node_bound, bound, peak,
+            n_diverged += observe_slow(t1, y, fnew, ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak,
                                        peak_acc, node_max, status, div)  # fmt: skip
         if n_diverged == VL:
             return step
