@@ -62,7 +62,7 @@ _jit = njit(cache=True, nogil=True, _nrt=False)
 _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
 
 
-@_jit
+@_inline
 def track_state(t, vel):
     """(X̄(t), v(t)) from the speed table rows (t, v, X̄): v linear between rows, X̄ its integral."""
     n = vel.shape[0]
@@ -82,7 +82,7 @@ def track_state(t, vel):
     return vel[lo, 2] + vel[lo, 1] * tau + 0.5 * a * tau * tau, vel[lo, 1] + a * tau
 
 
-@_jit
+@_inline
 def _interp_row(t, table, col):
     n = table.shape[0]
     if t <= table[0, 0] or n == 1:
@@ -100,7 +100,7 @@ def _interp_row(t, table, col):
     return table[lo, col] + (table[hi, col] - table[lo, col]) * w
 
 
-@_jit
+@_inline
 def quasi_steady(t, loads, load_consts):
     """(F_S, M_S) of eq. (40): F_S = L − W, M_S = L(x_L−x_cg) + T(h_cg−h_T) + D(h_D−h_cg).
 
@@ -241,8 +241,9 @@ def _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv):
 @_inline
 def evaluate_lane(y, yo, f, fo, ws, wo, b, VL, rail, slope, f_s, m_s, slip, modal, sinv, full):
     """f = dy/dt of lane b (eqs. 16-19, 33, 40) in the contact states r decides, given the rail
-    height and slope term under each slipper (4-tuples, ``rail_at``). Writes each slipper's total
-    into ``ws`` and, when ``full``, its spring, damper, state and rail height too (the observer's)."""
+    height and slope term under each slipper (4-tuples, ``rail_at``). When ``full``, also writes
+    each slipper's spring, damper, total, state and rail height into ``ws`` (the observer's and the
+    recorder's; the evaluations inside a step need none of them)."""
     lev, kst, cst, gap, _, _, _ = slip
     n = len(modal[0]) + 2
     z, th, zd, thd = y[yo + b], y[yo + VL + b], y[yo + n * VL + b], y[yo + (n + 1) * VL + b]
@@ -254,7 +255,7 @@ def evaluate_lane(y, yo, f, fo, ws, wo, b, VL, rail, slope, f_s, m_s, slip, moda
             ws[wo + (5 * s + W_DAMPER) * VL + b] = dm
             ws[wo + (5 * s + W_STATE) * VL + b] = st
             ws[wo + (5 * s + W_RAIL) * VL + b] = rail[s]
-        ws[wo + (5 * s + W_TOTAL) * VL + b] = tot
+            ws[wo + (5 * s + W_TOTAL) * VL + b] = tot
         fr0 += tot
         fr1 += lev[s] * tot
     _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv)
