@@ -8,7 +8,7 @@ assumed) — 48 030 SLEDYNE steps. Prints:
 - a single ride, ms (``ride()``: checks, static start, kernel, results; no histories, and with
   histories every 10 steps);
 - ensemble throughput, rides/s, on all cores (the rails drawn beforehand; drawing them is timed
-  separately);
+  separately; the best of ``--ensemble-repeat`` runs);
 - the same ride through ``scipy.integrate.solve_ivp`` (RK45, max_step = h) with a hand-written
   numpy right-hand side: a 0.02 s slice, scaled to the whole ride, and the ratio.
 
@@ -104,6 +104,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rides", type=int, default=256, help="ensemble size (default 256)")
     ap.add_argument("--threads", type=int, default=None, help="threads for the ensemble (default: all cores)")
     ap.add_argument("--repeat", type=int, default=5, help="repeats of the single-ride timing (best is kept)")
+    ap.add_argument("--ensemble-repeat", type=int, default=3, help="repeats of the ensemble timing (best is kept)")
     ap.add_argument("--no-scipy", action="store_true", help="skip the solve_ivp comparison")
     ap.add_argument(
         "--sensitivity",
@@ -127,9 +128,11 @@ def main(argv=None) -> int:
     prepN = baseline(args.rides)
     build_s = time.perf_counter() - t
     simulate(prepN.system, prepN.profile, threads=args.threads, realizations=range(min(16, args.rides)), **kw)  # warm
-    t = time.perf_counter()
-    ens, _ = simulate(prepN.system, prepN.profile, threads=args.threads, **kw)
-    ens_s = time.perf_counter() - t
+    ens_s, ens = float("inf"), None
+    for _ in range(args.ensemble_repeat):  # the best of a few: a shared VM's neighbours come and go
+        t = time.perf_counter()
+        ens, _ = simulate(prepN.system, prepN.profile, threads=args.threads, **kw)
+        ens_s = min(ens_s, time.perf_counter() - t)
     rides_per_s = args.rides / ens_s
     diverged = int(ens.status.sum())
 
