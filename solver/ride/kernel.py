@@ -6,7 +6,8 @@ the modal tuples), so every loop bound below is a constant. Every per-lane quant
 of VL doubles in a flat array (``row * VL + lane``), and each physics function is one loop
 over the lanes whose body is straight-line code (the slipper and mode loops unroll), which
 LLVM vectorizes. What all lanes share — time, X̄(t), v(t), the quasi-steady loads, the profile
-segment under each slipper — is computed once per time by ``time_info``.
+segment under each slipper — is computed once per time by ``time_info`` (in SLEDYNE mode once
+per ride for every step time: ``integrators.sledyne.step_schedule``).
 
 Why it is written this way (measured, docs/ride.md): calls between compiled functions that
 pass arrays cost reference counting (hence ``_nrt=False``: nothing here allocates), a call
