@@ -126,8 +126,8 @@ def _fill_schedule(t0, h, vel, loads, load_consts, inv_spacing, offsets, n_stati
 
 def step_schedule(problem) -> tuple[np.ndarray, np.ndarray]:
     """``time_info`` at every step time t0 + step·h: what all lanes of all batches share, worked out
-    once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``;
-    read-only in the batches' threads."""
+    once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``,
+    96 bytes a step (4.6 MB for the thesis ride); read-only in the batches' threads."""
     K = problem.inputs
     tf = np.empty((problem.n_steps + 1, T_FRAC + N_SLOTS))
     ti = np.empty((problem.n_steps + 1, N_SLOTS), dtype=np.int64)
