@@ -18,6 +18,8 @@ every ``every`` steps, its recorder (decimated histories).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numba import njit
 
@@ -124,13 +126,27 @@ def _fill_schedule(t0, h, vel, loads, load_consts, inv_spacing, offsets, n_stati
         time_info(t0 + step * h, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg, tf[step], ti[step])
 
 
+_schedules = threading.local()  # each calling thread's schedule arrays, kept for its next ride
+
+
+def _schedule_arrays(rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows × 8, rows × 4) arrays for ``step_schedule``, reused from this thread's last ride when
+    they are large enough: a fresh 4.6 MB pair cost ~2 ms of page faults, a quarter of a single ride.
+    Safe because a thread's ride is over before it starts the next; the largest stays allocated."""
+    tf, ti = getattr(_schedules, "arrays", (None, None))
+    if tf is None or tf.shape[0] < rows:
+        tf = np.empty((rows, T_FRAC + N_SLOTS))
+        ti = np.empty((rows, N_SLOTS), dtype=np.int64)
+        _schedules.arrays = (tf, ti)
+    return tf[:rows], ti[:rows]
+
+
 def step_schedule(problem) -> tuple[np.ndarray, np.ndarray]:
     """``time_info`` at every step time t0 + step·h: what all lanes of all batches share, worked out
     once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``,
     96 bytes a step (4.6 MB for the thesis ride); read-only in the batches' threads."""
     K = problem.inputs
-    tf = np.empty((problem.n_steps + 1, T_FRAC + N_SLOTS))
-    ti = np.empty((problem.n_steps + 1, N_SLOTS), dtype=np.int64)
+    tf, ti = _schedule_arrays(problem.n_steps + 1)
     seg = np.full(N_SLOTS, -1, dtype=np.int64)  # look every segment up
     _fill_schedule(problem.t0, problem.h, K.vel, K.loads, K.load_consts, problem.inv_spacing, K.slip[6],
                    problem.profile.n_stations, seg, tf, ti)  # fmt: skip
