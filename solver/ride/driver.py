@@ -366,14 +366,14 @@ def _reduce_state(y_full: np.ndarray, keep: np.ndarray, n: int) -> np.ndarray:
     return y
 
 
-def batch(problem: RideProblem, VL: int, a: int, profile: np.ndarray | None = None) -> LaneBatch:
+def batch(problem: RideProblem, VL: int, a: int, heights: np.ndarray, profile: np.ndarray | None = None) -> LaneBatch:
     """The VL lanes from realization a on; a last batch is padded with copies of its first lane.
-    ``profile``: a (tracks, stations, VL) array to cut the rails into (else a new one)."""
+    ``heights``: the problem's rail heights, C-contiguous; ``profile``: a (tracks, stations, VL)
+    array to cut this batch's rails into (else a new one)."""
     R, n = problem.profile.n_realizations, problem.kernel_system.n_dof
     index = np.arange(a, a + VL)
     real = np.minimum(index, R - 1)
     real = np.where(index < R, real, a)
-    heights = np.ascontiguousarray(problem.profile.heights)
     shape = (heights.shape[1], heights.shape[2], VL)
     prof = profile if profile is not None and profile.shape == shape else np.empty(shape)
     profile_lanes(heights, real, prof)
@@ -391,9 +391,10 @@ def run_batches(problem: RideProblem, integrate_batch, VL: int, threads: int | N
     starts = range(0, problem.profile.n_realizations, VL)
     workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
     local = threading.local()
+    heights = np.ascontiguousarray(problem.profile.heights)  # once: a copy if it is not already
 
     def one(a):
-        b = batch(problem, VL, a, getattr(local, "profile", None))
+        b = batch(problem, VL, a, heights, getattr(local, "profile", None))
         local.profile = b.profile
         out = integrate_batch(b)
         b.profile = None  # the array goes on to the thread's next batch

@@ -181,138 +181,107 @@ def fill_moved_rails(prof, tracks, ti, last, rails, tag):
 def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, full, no_sign_change):
     """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40).
 
-    ``shared`` = (v, 1/Δ, F_S, M_S) and ``frac`` = eq. (44)'s fraction per slipper, both
-    common to the lanes. ``frozen`` takes the contact states from ``modes`` instead of deciding
-    them from r (the converged integrator between located contact changes). ``full`` also
-    stores spring, damper, state and rail height in ``ws`` (the observer's; the predictor's
-    evaluation needs only the totals). The common case (not frozen, no sign option) runs a
-    loop without branches, which vectorizes; the others run ``_evaluate_general``.
+    ``shared`` = (v, 1/Δ, F_S, M_S, then eq. (44)'s fraction per slipper), common to the lanes.
+    ``frozen`` takes the contact states from ``modes`` instead of deciding them from r (the
+    converged integrator between located contact changes). ``full`` stores each slipper's spring,
+    damper, total, state and rail height in ``ws`` (the observer's; the evaluation at a predicted
+    state needs none; the general path always stores them). The common case (not frozen, no sign
+    option) runs a loop without branches, which vectorizes; the others run ``_evaluate_general``.
     """
     if frozen or no_sign_change:
         _evaluate_general(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, no_sign_change)
     elif full:
-        _evaluate_natural(y, f, rails, ws, tag, shared, slip, modal, sinv, True)
+        _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, True)
     else:
-        _evaluate_natural(y, f, rails, ws, tag, shared, slip, modal, sinv, False)
+        _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, False)
 
 
 @_inline
-def rail_at(rails, ro, s, b, VL, frac, v, inv_sp):
-    """Slipper s's rail height Y_s (eq. 44) and the slope term v·Y'_s of its damper rate, lane b.
-
-    ``rails`` holds the heights y_0, y_1 around each slipper from row offset ``ro`` (``fill_rails``)."""
-    a = rails[ro + (2 * s) * VL + b]
-    dy = rails[ro + (2 * s + 1) * VL + b] - a
+def rail_at(rails, s, b, VL, frac, v, inv_sp):
+    """Slipper s's rail height Y_s (eq. 44) and the slope term v·Y'_s of its damper rate, lane b,
+    from the heights y_0, y_1 around it (``fill_rails``)."""
+    a = rails[(2 * s) * VL + b]
+    dy = rails[(2 * s + 1) * VL + b] - a
     return a + dy * frac, v * (dy * inv_sp)
 
 
 @_inline
-def _slipper_at(z, th, zd, thd, rail, slope, lev, k, c, gap):
-    """(spring, damper, total, state) of one slipper at lever ``lev`` over rail height ``rail``."""
-    r = z + lev * th - rail
-    rate = zd + lev * thd - slope
-    st = contact_state(r, gap)
-    sp, dm, tot = slipper_force(r, rate, k, c, gap, st)
-    return sp, dm, tot, st
-
-
-@_inline
-def _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv):
-    """M η̈ = (F1, F2, G − Cq̇ − Kq) by the Schur complement of the diagonal elastic block:
-    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f (from row
-    offset ``fo``) for lane b of the state y (from ``yo``)."""
-    kq, cq, gq, dq, b0, b1, w0, w1 = modal
-    k = len(kq)
-    n = k + 2
-    for j in range(k):
-        ge = dq[j] * (gq[j] - cq[j] * y[yo + (n + 2 + j) * VL + b] - kq[j] * y[yo + (2 + j) * VL + b])
-        f[fo + (n + 2 + j) * VL + b] = ge
-        fr0 -= b0[j] * ge
-        fr1 -= b1[j] * ge
-    az = sinv[0] * fr0 + sinv[1] * fr1
-    ath = sinv[2] * fr0 + sinv[3] * fr1
-    f[fo + n * VL + b] = az
-    f[fo + (n + 1) * VL + b] = ath
-    for j in range(k):
-        f[fo + (n + 2 + j) * VL + b] -= w0[j] * az + w1[j] * ath
-    for i in range(n):
-        f[fo + i * VL + b] = y[yo + (n + i) * VL + b]
-
-
-@_inline
-def evaluate_lane(y, yo, f, fo, ws, wo, b, VL, rail, slope, f_s, m_s, slip, modal, sinv, full):
-    """f = dy/dt of lane b (eqs. 16-19, 33, 40) in the contact states r decides, given the rail
-    height and slope term under each slipper (4-tuples, ``rail_at``). When ``full``, also writes
-    each slipper's spring, damper, total, state and rail height into ``ws`` (the observer's and the
-    recorder's; the evaluations inside a step need none of them)."""
-    lev, kst, cst, gap, _, _, _ = slip
-    n = len(modal[0]) + 2
-    z, th, zd, thd = y[yo + b], y[yo + VL + b], y[yo + n * VL + b], y[yo + (n + 1) * VL + b]
-    fr0, fr1 = f_s, m_s
-    for s in range(N_SLOTS):
-        sp, dm, tot, st = _slipper_at(z, th, zd, thd, rail[s], slope[s], lev[s], kst[s], cst[s], gap[s])
-        if full:
-            ws[wo + (5 * s + W_SPRING) * VL + b] = sp
-            ws[wo + (5 * s + W_DAMPER) * VL + b] = dm
-            ws[wo + (5 * s + W_STATE) * VL + b] = st
-            ws[wo + (5 * s + W_RAIL) * VL + b] = rail[s]
-            ws[wo + (5 * s + W_TOTAL) * VL + b] = tot
-        fr0 += tot
-        fr1 += lev[s] * tot
-    _accelerations(y, yo, f, fo, b, VL, fr0, fr1, modal, sinv)
-
-
-@_inline
-def rails_lane(rails, ro, b, VL, shared):
+def rails_lane(rails, b, VL, shared):
     """(rail heights, slope terms) under the four slippers for lane b (``rail_at``)."""
     v, inv_sp, _, _, fr_0, fr_1, fr_2, fr_3 = shared
-    r0, s0 = rail_at(rails, ro, 0, b, VL, fr_0, v, inv_sp)
-    r1, s1 = rail_at(rails, ro, 1, b, VL, fr_1, v, inv_sp)
-    r2, s2 = rail_at(rails, ro, 2, b, VL, fr_2, v, inv_sp)
-    r3, s3 = rail_at(rails, ro, 3, b, VL, fr_3, v, inv_sp)
+    r0, s0 = rail_at(rails, 0, b, VL, fr_0, v, inv_sp)
+    r1, s1 = rail_at(rails, 1, b, VL, fr_1, v, inv_sp)
+    r2, s2 = rail_at(rails, 2, b, VL, fr_2, v, inv_sp)
+    r3, s3 = rail_at(rails, 3, b, VL, fr_3, v, inv_sp)
     return (r0, r1, r2, r3), (s0, s1, s2, s3)
 
 
 @_inline
-def _evaluate_natural(y, f, rails, ws, tag, shared, slip, modal, sinv, full):
+def _accelerations(y, f, b, VL, fr0, fr1, modal, sinv):
+    """M η̈ = (F1, F2, G − Cq̇ − Kq) by the Schur complement of the diagonal elastic block:
+    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f for lane b."""
+    kq, cq, gq, dq, b0, b1, w0, w1 = modal
+    k = len(kq)
+    n = k + 2
+    for j in range(k):
+        ge = dq[j] * (gq[j] - cq[j] * y[(n + 2 + j) * VL + b] - kq[j] * y[(2 + j) * VL + b])
+        f[(n + 2 + j) * VL + b] = ge
+        fr0 -= b0[j] * ge
+        fr1 -= b1[j] * ge
+    az = sinv[0] * fr0 + sinv[1] * fr1
+    ath = sinv[2] * fr0 + sinv[3] * fr1
+    f[n * VL + b] = az
+    f[(n + 1) * VL + b] = ath
+    for j in range(k):
+        f[(n + 2 + j) * VL + b] -= w0[j] * az + w1[j] * ath
+    for i in range(n):
+        f[i * VL + b] = y[(n + i) * VL + b]
+
+
+@_inline
+def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, full, frozen, no_sign_change):
+    """f = dy/dt of lane b: eqs. (16)-(19), (33), (40). The contact states are r's, or taken from
+    ``modes`` when ``frozen``; ``no_sign_change`` is DESIGN §5's option. When ``full``, each
+    slipper's spring, damper, total, state and rail height go into ``ws`` (the observer's and the
+    recorder's; the evaluations inside a step need none of them)."""
+    lev, kst, cst, gap, _, _, _ = slip
+    n = len(modal[0]) + 2
+    rail, slope = rails_lane(rails, b, VL, shared)
+    z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
+    fr0, fr1 = shared[2], shared[3]
+    for s in range(N_SLOTS):
+        r = z + lev[s] * th - rail[s]
+        rate = zd + lev[s] * thd - slope[s]
+        st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
+        sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
+        if no_sign_change:
+            lim = without_sign_change(sp, tot)
+            dm = sp - lim
+            tot = lim
+        if full:
+            ws[(5 * s + W_SPRING) * VL + b] = sp
+            ws[(5 * s + W_DAMPER) * VL + b] = dm
+            ws[(5 * s + W_STATE) * VL + b] = st
+            ws[(5 * s + W_RAIL) * VL + b] = rail[s]
+            ws[(5 * s + W_TOTAL) * VL + b] = tot
+        fr0 += tot
+        fr1 += lev[s] * tot
+    _accelerations(y, f, b, VL, fr0, fr1, modal, sinv)
+
+
+@_inline
+def _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, full):
     VL = len(tag)
-    f_s, m_s = shared[2], shared[3]
     for b in range(VL):
-        rail, slope = rails_lane(rails, 0, b, VL, shared)
-        evaluate_lane(y, 0, f, 0, ws, 0, b, VL, rail, slope, f_s, m_s, slip, modal, sinv, full)
+        _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, full, False, False)
 
 
 @_jit
 def _evaluate_general(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, no_sign_change):
     """``evaluate`` with frozen contact states and/or the sign option (same operations otherwise)."""
     VL = len(tag)
-    lev, kst, cst, gap, _, _, _ = slip
-    n = len(modal[0]) + 2
-    v, inv_sp, f_s, m_s, fr_0, fr_1, fr_2, fr_3 = shared
-    frac = (fr_0, fr_1, fr_2, fr_3)
     for b in range(VL):
-        z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
-        fr0, fr1 = f_s, m_s
-        for s in range(N_SLOTS):
-            a = rails[(2 * s) * VL + b]
-            dy = rails[(2 * s + 1) * VL + b] - a
-            rail = a + dy * frac[s]
-            r = z + lev[s] * th - rail
-            rate = zd + lev[s] * thd - v * (dy * inv_sp)
-            st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
-            sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
-            if no_sign_change:
-                lim = without_sign_change(sp, tot)
-                dm = sp - lim
-                tot = lim
-            ws[(5 * s + W_SPRING) * VL + b] = sp
-            ws[(5 * s + W_DAMPER) * VL + b] = dm
-            ws[(5 * s + W_STATE) * VL + b] = st
-            ws[(5 * s + W_RAIL) * VL + b] = rail
-            ws[(5 * s + W_TOTAL) * VL + b] = tot
-            fr0 += tot
-            fr1 += lev[s] * tot
-        _accelerations(y, 0, f, 0, b, VL, fr0, fr1, modal, sinv)
+        _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, True, frozen, no_sign_change)
 
 
 @_inline
@@ -322,50 +291,44 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
     A lane is flagged when a slipper force beats its peak, when a cheap bound on every mass
     point's acceleration could beat the largest one so far, when an acceleration is not finite,
     or when a slipper deflection or a modal displacement (|q_j|·max|φ_ij|) exceeds ``bound``.
-    The bound is incremental: max_i|A_i·η̈| ≤ max_i|A_i·η̈_ref| + Σ_j max_i|A_ij|·|η̈_j − η̈_ref,j|,
-    with η̈_ref the last step where the exact max was taken; it asks for the exact N·(k+2)
-    products on ~6 % of the thesis ride's steps (the plain bound Σ_j max_i|A_ij|·|η̈_j| is ~4×
-    loose there and would on ~16 %).
+    The bound is the smaller of the plain Σ_j max_i|A_ij|·|η̈_j| and the incremental
+    max_i|A_i·η̈_ref| + Σ_j max_i|A_ij|·|η̈_j − η̈_ref,j|, with η̈_ref the last step where the exact
+    max was taken: the exact N·(k+2) products are then needed on 4.1 % of the thesis ride's steps
+    (7.5 % with the incremental bound alone, 19.7 % with the plain one).
     """
     VL = len(tag)
+    invk = slip[4]
+    n = len(node_bound)
     counting = (h > 0.0) * 1.0
     flagged = 0
     for b in range(VL):
-        flagged += observe_lane(y, 0, f, 0, ws, 0, obs, 0, b, VL, h, counting, slip, node_bound, bound) > 0.0
+        est = obs[O_NODE_REF * VL + b]
+        plain = 0.0
+        for j in range(n):
+            fj = f[(n + j) * VL + b]
+            plain += node_bound[j] * abs(fj)
+            est += node_bound[j] * abs(fj - obs[(O_XREF + j) * VL + b])
+        est = plain if plain < est else est  # both bound max_i|A_i·η̈|: the tighter one
+        worst = 0.0
+        for s in range(N_SLOTS):
+            d = abs(ws[(5 * s + W_SPRING) * VL + b]) * invk[s]
+            worst = d if d > worst else worst
+        for j in range(2, n):
+            d = abs(y[j * VL + b]) * node_bound[j]
+            worst = d if d > worst else worst
+        obs[O_NODE_NOW * VL + b] = est
+        flag = 1.0 - (est <= obs[O_NODE * VL + b]) * 1.0  # also when an η̈_j is not finite: est is not
+        flag += 1.0 - (worst <= bound) * 1.0
+        for s in range(N_SLOTS):
+            tot = ws[(5 * s + W_TOTAL) * VL + b]
+            st = ws[(5 * s + W_STATE) * VL + b]
+            flag += abs(tot) > obs[(O_PEAK + s) * VL + b]
+            obs[(O_CONTACT + s) * VL + b] += counting * h * abs(st)
+            obs[(O_IMPACTS + s) * VL + b] += counting * (st != obs[(O_PREV + s) * VL + b]) * abs(st)
+            obs[(O_PREV + s) * VL + b] = st
+        obs[O_FLAG * VL + b] = flag
+        flagged += flag > 0.0
     return flagged
-
-
-@_inline
-def observe_lane(y, yo, f, fo, ws, wo, obs, oo, b, VL, h, counting, slip, node_bound, bound):
-    """``observe_lanes`` for lane b, arrays from row offsets yo, fo, wo, oo; returns its flag."""
-    invk = slip[4]
-    n = len(node_bound)
-    est = obs[oo + O_NODE_REF * VL + b]
-    plain = 0.0
-    for j in range(n):
-        fj = f[fo + (n + j) * VL + b]
-        plain += node_bound[j] * abs(fj)
-        est += node_bound[j] * abs(fj - obs[oo + (O_XREF + j) * VL + b])
-    est = plain if plain < est else est  # both bound max_i|A_i·η̈|: the tighter one
-    worst = 0.0
-    for s in range(N_SLOTS):
-        d = abs(ws[wo + (5 * s + W_SPRING) * VL + b]) * invk[s]
-        worst = d if d > worst else worst
-    for j in range(2, n):
-        d = abs(y[yo + j * VL + b]) * node_bound[j]
-        worst = d if d > worst else worst
-    obs[oo + O_NODE_NOW * VL + b] = est
-    flag = 1.0 - (est <= obs[oo + O_NODE * VL + b]) * 1.0  # also when an η̈_j is not finite: est is not
-    flag += 1.0 - (worst <= bound) * 1.0
-    for s in range(N_SLOTS):
-        tot = ws[wo + (5 * s + W_TOTAL) * VL + b]
-        st = ws[wo + (5 * s + W_STATE) * VL + b]
-        flag += abs(tot) > obs[oo + (O_PEAK + s) * VL + b]
-        obs[oo + (O_CONTACT + s) * VL + b] += counting * h * abs(st)
-        obs[oo + (O_IMPACTS + s) * VL + b] += counting * (st != obs[oo + (O_PREV + s) * VL + b]) * abs(st)
-        obs[oo + (O_PREV + s) * VL + b] = st
-    obs[oo + O_FLAG * VL + b] = flag
-    return flag
 
 
 @_inline
@@ -392,9 +355,9 @@ def _abs_max(x, N):
 
 @_jit
 def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
-    """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. A function of its
-    own (not inlined): in ``observe_slow``'s register pressure the loop reloaded its strides.
-    ``node_bound`` only gives the compile-time k+2, so the inner loop unrolls."""
+    """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. ``node_bound`` only
+    gives the compile-time k+2, so the inner loop unrolls (with a run-time k+2 the ride was 13 %
+    slower)."""
     n, N = len(node_bound), nodes_t.shape[1]
     for i in range(N):  # vectorized over the mass points; the k+2 terms unroll
         a = 0.0
@@ -409,9 +372,7 @@ def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, 
     """Scalar pass for flagged lanes: Table 2's peaks with η̈, the largest node acceleration,
     divergence. ``nodes_t`` is the node matrix transposed ((k+2) × N) and ``nacc`` an N-scratch,
     so the N accelerations of a lane are computed mass points innermost (vectorized). ``invk``
-    is the slippers' 1/k_s (``slip[4]``). Returns the number of lanes that diverged now.
-
-    A call passes every tuple element by value, so it takes 1/k_s rather than all of ``slip``."""
+    is the slippers' 1/k_s (``slip[4]``). Returns the number of lanes that diverged now."""
     VL = len(tag)
     n = len(node_bound)
     fresh = 0
