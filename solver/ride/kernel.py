@@ -25,7 +25,7 @@ W1_j = B1_j/M_jj, and ``sinv`` = (S⁻¹)₀₀, ₀₁, ₁₀, ₁₁ (equatio
 
 Rows of the work arrays:
 ``ws`` (5·4 rows): for slipper s, rows 5s … 5s+4 = spring, damper, total, state, rail height.
-``rails`` (8 rows): rail heights at the two stations around slipper s (rows 2s, 2s+1).
+``rails`` (3·4 rows): for slipper s, rows 3s … 3s+2 = its segment's y_0, y_1 − y_0, (y_1 − y_0)/Δ.
 ``obs`` (20 + k+2 rows): running |F|max per slipper (0-3), |node acc.|max (4), contact time (5-8),
 impacts (9-12), previous state (13-16), "look closer" flag (17), this step's bound on |node acc.|
 (18), the exact max at the reference step (19) and that step's η̈ (20 …).
@@ -52,6 +52,9 @@ P_ABS, P_TOTAL, P_SPRING, P_DAMPER, P_TIME, P_STATE = range(6)
 N_ABS, N_SIGNED, N_INDEX, N_TIME = range(4)
 # divergence kinds
 DIV_NONE, DIV_SLIPPER, DIV_MODE, DIV_NONFINITE = range(4)
+# rails rows within a slipper's RAIL_ROWS: y_0, y_1 − y_0, (y_1 − y_0)/Δ of its segment
+R_Y0, R_DY, R_SLOPE = range(3)
+RAIL_ROWS = 3
 # tf entries: X̄, v, F_S, M_S, then the fraction of eq. (44) per slipper
 T_X, T_V, T_FS, T_MS, T_FRAC = range(5)
 
@@ -138,22 +141,25 @@ def time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg,
 
 
 @_inline
-def fill_rails(prof, tracks, ti, rails, tag):
-    """Copy the rail heights around each slipper (eq. 44's y_0, y_1) for every lane."""
+def fill_rails(prof, tracks, ti, inv_spacing, rails, tag):
+    """The rail under each slipper's segment (eq. 44) for every lane: ``_fill_slipper_rails``."""
     for s in range(N_SLOTS):
-        _fill_slipper_rails(prof, tracks[s], ti[s], s, rails, tag)
+        _fill_slipper_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
 
 
 @_inline
-def _fill_slipper_rails(prof, track, i, s, rails, tag):
-    """Rail heights at stations i, i+1 of ``track`` for every lane; ``prof`` is (tracks, stations, VL)."""
+def _fill_slipper_rails(prof, track, i, s, inv_spacing, rails, tag):
+    """Rows R_Y0, R_DY, R_SLOPE of slipper s: y_0, y_1 − y_0 and (y_1 − y_0)/Δ at stations i, i+1
+    of ``track``, for every lane (``prof`` is (tracks, stations, VL)). Worked out once per segment
+    rather than at every evaluation (twice a step, ten steps a segment in SLEDYNE mode)."""
     VL = len(tag)
     p0 = prof[track, i]
     p1 = prof[track, i + 1]
     for b in range(VL):
-        rails[(2 * s) * VL + b] = p0[b]
-    for b in range(VL):
-        rails[(2 * s + 1) * VL + b] = p1[b]
+        dy = p1[b] - p0[b]
+        rails[(RAIL_ROWS * s + R_Y0) * VL + b] = p0[b]
+        rails[(RAIL_ROWS * s + R_DY) * VL + b] = dy
+        rails[(RAIL_ROWS * s + R_SLOPE) * VL + b] = dy * inv_spacing
 
 
 @_jit
@@ -168,13 +174,13 @@ def profile_lanes(heights, real, prof):
 
 
 @_inline
-def fill_moved_rails(prof, tracks, ti, last, rails, tag):
+def fill_moved_rails(prof, tracks, ti, inv_spacing, last, rails, tag):
     """``fill_rails`` for the slippers whose segment is not the one ``last`` says the rails hold
     (a slipper stays on a segment for 1/Δ-th of the steps: ten in SLEDYNE mode); updates ``last``."""
     for s in range(N_SLOTS):
         if ti[s] != last[s]:
             last[s] = ti[s]
-            _fill_slipper_rails(prof, tracks[s], ti[s], s, rails, tag)
+            _fill_slipper_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
 
 
 @_inline
@@ -197,22 +203,22 @@ def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, ful
 
 
 @_inline
-def rail_at(rails, s, b, VL, frac, v, inv_sp):
-    """Slipper s's rail height Y_s (eq. 44) and the slope term v·Y'_s of its damper rate, lane b,
-    from the heights y_0, y_1 around it (``fill_rails``)."""
-    a = rails[(2 * s) * VL + b]
-    dy = rails[(2 * s + 1) * VL + b] - a
-    return a + dy * frac, v * (dy * inv_sp)
+def rail_at(rails, s, b, VL, frac, v):
+    """Slipper s's rail height Y_s = y_0 + (y_1 − y_0)·frac (eq. 44) and the slope term v·Y'_s of
+    its damper rate, lane b, from its segment's rows (``fill_rails``)."""
+    a = rails[(RAIL_ROWS * s + R_Y0) * VL + b]
+    dy = rails[(RAIL_ROWS * s + R_DY) * VL + b]
+    return a + dy * frac, v * rails[(RAIL_ROWS * s + R_SLOPE) * VL + b]
 
 
 @_inline
 def rails_lane(rails, b, VL, shared):
     """(rail heights, slope terms) under the four slippers for lane b (``rail_at``)."""
-    v, inv_sp, _, _, fr_0, fr_1, fr_2, fr_3 = shared
-    r0, s0 = rail_at(rails, 0, b, VL, fr_0, v, inv_sp)
-    r1, s1 = rail_at(rails, 1, b, VL, fr_1, v, inv_sp)
-    r2, s2 = rail_at(rails, 2, b, VL, fr_2, v, inv_sp)
-    r3, s3 = rail_at(rails, 3, b, VL, fr_3, v, inv_sp)
+    v, _, _, _, fr_0, fr_1, fr_2, fr_3 = shared
+    r0, s0 = rail_at(rails, 0, b, VL, fr_0, v)
+    r1, s1 = rail_at(rails, 1, b, VL, fr_1, v)
+    r2, s2 = rail_at(rails, 2, b, VL, fr_2, v)
+    r3, s3 = rail_at(rails, 3, b, VL, fr_3, v)
     return (r0, r1, r2, r3), (s0, s1, s2, s3)
 
 

@@ -33,6 +33,7 @@ from solver.ride.contact import contact_state
 from solver.ride.kernel import (
     N_SLOTS,
     OBS_ROWS,
+    RAIL_ROWS,
     T_FRAC,
     T_FS,
     T_MS,
@@ -57,7 +58,7 @@ TINY = 1e-12  # a located change within TINY·h of the step's start switches wit
 @_jit
 def _at(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti, prof, tracks, rails, tag):
     time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
-    fill_rails(prof, tracks, ti, rails, tag)
+    fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
     return (tf[T_V], inv_spacing, tf[T_FS], tf[T_MS], tf[T_FRAC], tf[T_FRAC + 1], tf[T_FRAC + 2], tf[T_FRAC + 3])
 
 
@@ -336,7 +337,7 @@ def _one_level(problem, h_max: float, batch, sample_dt: float):
             hist_s=np.zeros((n_samples, N_SLOTS, 5, 1)),
         )
         counts = np.zeros(3, dtype=np.int64)
-        ride_lane(y, np.zeros((4, m)), np.zeros((6, m)), np.zeros(2 * N_SLOTS), np.zeros(5 * N_SLOTS),
+        ride_lane(y, np.zeros((4, m)), np.zeros((6, m)), np.zeros(RAIL_ROWS * N_SLOTS), np.zeros(5 * N_SLOTS),
                   np.zeros(N_SLOTS), np.zeros(4 + N_SLOTS), np.zeros(N_SLOTS, dtype=np.int64),
                   np.zeros(N_SLOTS, dtype=np.int64), (0,), pieces, piece_seg, h_max, prof, K.vel, K.loads,
                   K.load_consts, problem.inv_spacing, K.slip, K.modal, K.sinv, K.no_sign_change, K.nodes, np.zeros(K.nodes.shape[1]),

@@ -26,6 +26,7 @@ from numba import njit
 from solver.ride.buffers import private_zeros
 from solver.ride.kernel import (
     N_SLOTS,
+    RAIL_ROWS,
     T_FRAC,
     T_FS,
     T_MS,
@@ -88,7 +89,7 @@ def scratch(n2: int, VL: int) -> tuple:
         private_zeros(flat),  # k2
         private_zeros(flat),  # k3
         private_zeros(flat),  # k4
-        private_zeros(2 * N_SLOTS * VL),  # rails
+        private_zeros(RAIL_ROWS * N_SLOTS * VL),  # rails
         private_zeros(5 * N_SLOTS * VL),  # ws
         private_zeros(N_SLOTS * VL),  # modes (unused here: contact states are not frozen)
         private_zeros(4 + N_SLOTS),  # tf
@@ -105,14 +106,14 @@ def _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, 
     tracks, offsets = slip[5], slip[6]
     n_st = prof.shape[1]
     time_info(t + 0.5 * h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
-    fill_rails(prof, tracks, ti, rails, tag)
+    fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
     sh = _shared(tf, inv_spacing)
     rk4_stage(yp, y, fn, 0.5 * h)
     evaluate(yp, k2, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
     rk4_stage(yp, y, k2, 0.5 * h)
     evaluate(yp, k3, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
     time_info(t + h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
-    fill_rails(prof, tracks, ti, rails, tag)
+    fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
     sh = _shared(tf, inv_spacing)
     rk4_stage(yp, y, k3, h)
     evaluate(yp, k4, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
@@ -170,7 +171,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
 
     def at(t):
         time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
-        fill_rails(prof, tracks, ti, rails, tag)
+        fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
         return _shared(tf, inv_spacing)
 
     sh = at(t0)
@@ -191,7 +192,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
                             load_consts, inv_spacing, slip, modal, sinv, no_sign_change)  # fmt: skip
             X1 = tf[T_X]
         else:
-            fill_moved_rails(prof, tracks, sched_i[step], last, rails, tag)
+            fill_moved_rails(prof, tracks, sched_i[step], inv_spacing, last, rails, tag)
             sh = _shared(sched_f[step], inv_spacing)
             X1 = sched_f[step, T_X]
             predict(yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
