@@ -51,6 +51,20 @@ def slipper_force(r, rate, stiffness, damping, half_gap, state):
 
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")
+def natural_slipper_force(r, rate, stiffness, damping, half_gap):
+    """``slipper_force`` in the state r decides (``contact_state``), the same IEEE operations on
+    every value it returns but with a shorter chain of them (the kernel's evaluation waits on
+    it): δ̄ = r − clamp(r, −g, g), which is r − g, r + g or r − r = 0, and the damper where
+    r ≥ g or r < −g. Only the sign of a zero can differ from ``slipper_force``."""
+    above, below = r >= half_gap, r < -half_gap
+    edge = half_gap if above else r  # clamp(r, −g, g) by selects (min/max builtins do not vectorize)
+    edge = -half_gap if below else edge
+    spring = -stiffness * (r - edge)
+    damper = damping * rate if above | below else 0.0
+    return spring, damper, spring - damper
+
+
+@njit(cache=True, nogil=True, _nrt=False, inline="always")
 def without_sign_change(spring, total):
     """DESIGN §5 option (off for thesis fidelity): the damper may not turn the contact force
     round, as a real slipper cannot pull on the rail. Returns the limited total (branch-free)."""

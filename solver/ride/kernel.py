@@ -38,7 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
-from solver.ride.contact import contact_state, slipper_force, without_sign_change
+from solver.ride.contact import contact_state, natural_slipper_force, slipper_force, without_sign_change
 
 N_SLOTS = 4  # slipper slots
 # ws columns within a slipper's 5 rows
@@ -223,17 +223,29 @@ def rails_lane(rails, b, VL, shared):
 
 
 @_inline
-def _accelerations(y, f, b, VL, fr0, fr1, modal, sinv):
+def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
     """M η̈ = (F1, F2, G − Cq̇ − Kq) by the Schur complement of the diagonal elastic block:
-    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f for lane b."""
+    g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f for lane b.
+
+    ``sf0``, ``sf1`` are ΣF_s and Σℓ_sF_s; F1 = F_S + ΣF_s, F2 = M_S + Σℓ_sF_s (eq. 40). The
+    evaluation's critical path runs through the slipper forces, so (f_r − Bg) is summed as
+    (F_S − Bg) + ΣF_s, with Bg in two interleaved partial sums: the k modal terms are ready before
+    the slippers' and add only one addition to the path."""
     kq, cq, gq, dq, b0, b1, w0, w1 = modal
     k = len(kq)
     n = k + 2
+    bg0a = bg0b = bg1a = bg1b = 0.0
     for j in range(k):
         ge = dq[j] * (gq[j] - cq[j] * y[(n + 2 + j) * VL + b] - kq[j] * y[(2 + j) * VL + b])
         f[(n + 2 + j) * VL + b] = ge
-        fr0 -= b0[j] * ge
-        fr1 -= b1[j] * ge
+        if j % 2 == 0:
+            bg0a += b0[j] * ge
+            bg1a += b1[j] * ge
+        else:
+            bg0b += b0[j] * ge
+            bg1b += b1[j] * ge
+    fr0 = (shared[2] - (bg0a + bg0b)) + sf0
+    fr1 = (shared[3] - (bg1a + bg1b)) + sf1
     az = sinv[0] * fr0 + sinv[1] * fr1
     ath = sinv[2] * fr0 + sinv[3] * fr1
     f[n * VL + b] = az
@@ -254,25 +266,33 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
     n = len(modal[0]) + 2
     rail, slope = rails_lane(rails, b, VL, shared)
     z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
-    fr0, fr1 = shared[2], shared[3]
+    sa0 = sb0 = sa1 = sb1 = 0.0  # ΣF_s and Σℓ_sF_s, F1-F2 and A1-A2 apart: a shorter chain
     for s in range(N_SLOTS):
         r = z + lev[s] * th - rail[s]
         rate = zd + lev[s] * thd - slope[s]
-        st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
-        sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
-        if no_sign_change:
-            lim = without_sign_change(sp, tot)
-            dm = sp - lim
-            tot = lim
+        if frozen or no_sign_change:
+            st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
+            sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
+            if no_sign_change:
+                lim = without_sign_change(sp, tot)
+                dm = sp - lim
+                tot = lim
+        else:  # the state r decides, as SLEDYNE did: the same forces by a shorter path
+            sp, dm, tot = natural_slipper_force(r, rate, kst[s], cst[s], gap[s])
+            st = contact_state(r, gap[s]) if full else 0.0
         if full:
             ws[(5 * s + W_SPRING) * VL + b] = sp
             ws[(5 * s + W_DAMPER) * VL + b] = dm
             ws[(5 * s + W_STATE) * VL + b] = st
             ws[(5 * s + W_RAIL) * VL + b] = rail[s]
             ws[(5 * s + W_TOTAL) * VL + b] = tot
-        fr0 += tot
-        fr1 += lev[s] * tot
-    _accelerations(y, f, b, VL, fr0, fr1, modal, sinv)
+        if s < 2:
+            sa0 += tot
+            sa1 += lev[s] * tot
+        else:
+            sb0 += tot
+            sb1 += lev[s] * tot
+    _accelerations(y, f, b, VL, sa0 + sb0, sa1 + sb1, shared, modal, sinv)
 
 
 @_inline
@@ -359,7 +379,7 @@ def _abs_max(x, N):
     return m2 if m2 > m0 else m0
 
 
-@_jit
+@_inline
 def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
     """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. ``node_bound`` only
     gives the compile-time k+2, so the inner loop unrolls (with a run-time k+2 the ride was 13 %
@@ -373,7 +393,7 @@ def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
     return _abs_max(nacc, N)
 
 
-@_jit
+@_inline
 def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
     """Scalar pass for flagged lanes: Table 2's peaks with η̈, the largest node acceleration,
     divergence. ``nodes_t`` is the node matrix transposed ((k+2) × N) and ``nacc`` an N-scratch,
