@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from solver.ride.fma import fma
+
 ON_TOP = -1  # shoe on top of the railhead: spring compressed, force up
 FREE = 0  # inside the gap
 UNDER = 1  # lip under the railhead: force down
@@ -55,13 +57,14 @@ def natural_slipper_force(r, rate, stiffness, damping, half_gap):
     """``slipper_force`` in the state r decides (``contact_state``), the same IEEE operations on
     every value it returns but with a shorter chain of them (the kernel's evaluation waits on
     it): δ̄ = r − clamp(r, −g, g), which is r − g, r + g or r − r = 0, and the damper where
-    r ≥ g or r < −g. Only the sign of a zero can differ from ``slipper_force``."""
+    r ≥ g or r < −g. The total is spring − c·rate with one rounding (``fma``), so it can differ
+    from spring − damper in the last bit."""
     above, below = r >= half_gap, r < -half_gap
     edge = half_gap if above else r  # clamp(r, −g, g) by selects (min/max builtins do not vectorize)
     edge = -half_gap if below else edge
     spring = -stiffness * (r - edge)
-    damper = damping * rate if above | below else 0.0
-    return spring, damper, spring - damper
+    c = damping if above | below else 0.0  # the damper acts in contact only
+    return spring, c * rate, fma(-c, rate, spring)
 
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")

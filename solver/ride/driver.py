@@ -69,10 +69,9 @@ def kernel_inputs(system: RideSystem, profile: RailProfile, velocity: Velocity) 
     modal = tuple(
         tuple(float(x) for x in arr)
         for arr in (
-            system.modal_stiffness,
-            system.modal_damping_coefficient,
-            system.modal_gravity_force,
-            dinv,
+            system.modal_stiffness * dinv,  # ω_j²
+            system.modal_damping_coefficient * dinv,  # 2ξ_jω_j
+            system.modal_gravity_force * dinv,
             b0,
             b1,
             dinv * b0,

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from solver.ride.contact import contact_state, natural_slipper_force, slipper_force, without_sign_change
+from solver.ride.fma import fma
 
 N_SLOTS = 4  # slipper slots
 # ws columns within a slipper's 5 rows
@@ -208,7 +209,7 @@ def rail_at(rails, s, b, VL, frac, v):
     its damper rate, lane b, from its segment's rows (``fill_rails``)."""
     a = rails[(RAIL_ROWS * s + R_Y0) * VL + b]
     dy = rails[(RAIL_ROWS * s + R_DY) * VL + b]
-    return a + dy * frac, v * rails[(RAIL_ROWS * s + R_SLOPE) * VL + b]
+    return fma(dy, frac, a), v * rails[(RAIL_ROWS * s + R_SLOPE) * VL + b]
 
 
 @_inline
@@ -231,27 +232,27 @@ def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
     evaluation's critical path runs through the slipper forces, so (f_r − Bg) is summed as
     (F_S − Bg) + ΣF_s, with Bg in two interleaved partial sums: the k modal terms are ready before
     the slippers' and add only one addition to the path."""
-    kq, cq, gq, dq, b0, b1, w0, w1 = modal
-    k = len(kq)
+    wq, cq, gq, b0, b1, w0, w1 = modal
+    k = len(wq)
     n = k + 2
     bg0a = bg0b = bg1a = bg1b = 0.0
-    for j in range(k):
-        ge = dq[j] * (gq[j] - cq[j] * y[(n + 2 + j) * VL + b] - kq[j] * y[(2 + j) * VL + b])
+    for j in range(k):  # g_j = D⁻¹f_e = G_j/M_jj − 2ξ_jω_j q̇_j − ω_j² q_j
+        ge = fma(-wq[j], y[(2 + j) * VL + b], fma(-cq[j], y[(n + 2 + j) * VL + b], gq[j]))
         f[(n + 2 + j) * VL + b] = ge
         if j % 2 == 0:
-            bg0a += b0[j] * ge
-            bg1a += b1[j] * ge
+            bg0a = fma(b0[j], ge, bg0a)
+            bg1a = fma(b1[j], ge, bg1a)
         else:
-            bg0b += b0[j] * ge
-            bg1b += b1[j] * ge
+            bg0b = fma(b0[j], ge, bg0b)
+            bg1b = fma(b1[j], ge, bg1b)
     fr0 = (shared[2] - (bg0a + bg0b)) + sf0
     fr1 = (shared[3] - (bg1a + bg1b)) + sf1
-    az = sinv[0] * fr0 + sinv[1] * fr1
-    ath = sinv[2] * fr0 + sinv[3] * fr1
+    az = fma(sinv[0], fr0, sinv[1] * fr1)
+    ath = fma(sinv[2], fr0, sinv[3] * fr1)
     f[n * VL + b] = az
     f[(n + 1) * VL + b] = ath
     for j in range(k):
-        f[(n + 2 + j) * VL + b] -= w0[j] * az + w1[j] * ath
+        f[(n + 2 + j) * VL + b] = fma(-w1[j], ath, fma(-w0[j], az, f[(n + 2 + j) * VL + b]))
     for i in range(n):
         f[i * VL + b] = y[(n + i) * VL + b]
 
@@ -268,8 +269,8 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
     z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
     sa0 = sb0 = sa1 = sb1 = 0.0  # ΣF_s and Σℓ_sF_s, F1-F2 and A1-A2 apart: a shorter chain
     for s in range(N_SLOTS):
-        r = z + lev[s] * th - rail[s]
-        rate = zd + lev[s] * thd - slope[s]
+        r = fma(lev[s], th, z) - rail[s]
+        rate = fma(lev[s], thd, zd) - slope[s]
         if frozen or no_sign_change:
             st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
             sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
@@ -288,10 +289,10 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
             ws[(5 * s + W_TOTAL) * VL + b] = tot
         if s < 2:
             sa0 += tot
-            sa1 += lev[s] * tot
+            sa1 = fma(lev[s], tot, sa1)
         else:
             sb0 += tot
-            sb1 += lev[s] * tot
+            sb1 = fma(lev[s], tot, sb1)
     _accelerations(y, f, b, VL, sa0 + sb0, sa1 + sb1, shared, modal, sinv)
 
 
