@@ -395,7 +395,9 @@ def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
 
 
 @_inline
-def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
+def observe_slow_inline(
+    t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div
+):
     """Scalar pass for flagged lanes: Table 2's peaks with η̈, the largest node acceleration,
     divergence. ``nodes_t`` is the node matrix transposed ((k+2) × N) and ``nacc`` an N-scratch,
     so the N accelerations of a lane are computed mass points innermost (vectorized). ``invk``
@@ -456,6 +458,14 @@ def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, 
             for j in range(n):
                 obs[(O_XREF + j) * VL + b] = f[(n + j) * VL + b]
     return fresh
+
+
+@_jit
+def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
+    """``observe_slow_inline`` as a call: where it is entered seldom (the first step, the converged
+    integrator), a call costs less compile time than another inlined copy."""
+    return observe_slow_inline(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc,
+                               node_max, status, div)  # fmt: skip
 
 
 @_jit

@@ -38,6 +38,7 @@ from solver.ride.kernel import (
     fill_rails,
     observe_lanes,
     observe_slow,
+    observe_slow_inline,
     record,
     time_info,
 )
@@ -201,7 +202,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
             correct(y, fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
         evaluate(y, fnew, rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
         if observe_lanes(t1, h, y, fnew, ws, obs, tag, slip, node_bound, bound):
-            n_diverged += observe_slow(t1, y, fnew, ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak,
+            n_diverged += observe_slow_inline(t1, y, fnew, ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak,
                                        peak_acc, node_max, status, div)  # fmt: skip
         if n_diverged == VL:
             return step
