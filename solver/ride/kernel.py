@@ -14,14 +14,19 @@ pass arrays cost reference counting (hence ``_nrt=False``: nothing here allocate
 inside a lane loop stops vectorization (hence ``inline="always"`` helpers), and runtime
 alias checks on short loops cost more than the arithmetic (hence few arrays per loop and
 compile-time lane counts). No fast-math: every lane performs the same IEEE operations in the
-same order whatever VL is, so a realization gives the same bits alone or in an ensemble.
+same order whatever VL is, so a realization gives the same bits alone or in an ensemble. The
+multiply-adds that are fused are fused explicitly (``fma``, one rounding, scalar or vector alike),
+never left to the compiler's contraction. The evaluation is bound by its chains of dependent
+operations more than by their number (an iteration of 4 lanes is ~350 instructions, too long for
+the processor to overlap the next), so its sums are formed in two halves, the modal terms apart
+from the slipper forces, and the slipper force by selects (``natural_slipper_force``).
 
 Four slipper slots always (F1, F2, A1, A2 of DESIGN §3); a model with fewer slippers fills the
 rest with inert ones (k = c = 0). Per-slipper parameters are 4-tuples: lever ℓ_s, stiffness
 k_s, damping c_s, half-gap ε/2, 1/k_s (0 for inert), track row, track offset. Per-mode
-parameters are k-tuples: K_jj = M_jj ω_j², C_jj = 2ξ_jω_jM_jj, generalized weight G_j (0 in the
-thesis), the Schur factors D⁻¹ (1/M_jj), B0_j = M1,j+2, B1_j = M2,j+2, W0_j = B0_j/M_jj,
-W1_j = B1_j/M_jj, and ``sinv`` = (S⁻¹)₀₀, ₀₁, ₁₀, ₁₁ (equations.RideSystem.schur).
+parameters are k-tuples, already divided by M_jj (D⁻¹): K_jj/M_jj = ω_j², C_jj/M_jj = 2ξ_jω_j,
+G_j/M_jj (G_j the generalized weight, 0 in the thesis); then B0_j = M1,j+2, B1_j = M2,j+2,
+W0_j = B0_j/M_jj, W1_j = B1_j/M_jj; and ``sinv`` = (S⁻¹)₀₀, ₀₁, ₁₀, ₁₁ (equations.RideSystem.schur).
 
 Rows of the work arrays:
 ``ws`` (5·4 rows): for slipper s, rows 5s … 5s+4 = spring, damper, total, state, rail height.

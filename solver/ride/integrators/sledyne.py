@@ -49,14 +49,14 @@ _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
 
 @_inline
 def predict(p, y, f0, f1, f2, f3, c):
-    """AB4: p = y + c (55 f_n − 59 f_{n−1} + 37 f_{n−2} − 9 f_{n−3}), c = h/24."""
+    """AB4: p = y + c (55 f_n − 59 f_{n−1} + 37 f_{n−2} − 9 f_{n−3}), c = h/24 (multiply-adds fused)."""
     for i in range(p.shape[0]):
         p[i] = fma(c, fma(-9.0, f3[i], fma(37.0, f2[i], fma(-59.0, f1[i], 55.0 * f0[i]))), y[i])
 
 
 @_inline
 def correct(y, fp, f0, f1, f2, c):
-    """AM4: y ← y + c (9 f* + 19 f_n − 5 f_{n−1} + f_{n−2}), c = h/24."""
+    """AM4: y ← y + c (9 f* + 19 f_n − 5 f_{n−1} + f_{n−2}), c = h/24 (multiply-adds fused)."""
     for i in range(y.shape[0]):
         y[i] = fma(c, fma(-5.0, f1[i], fma(19.0, f0[i], 9.0 * fp[i])) + f2[i], y[i])
 
