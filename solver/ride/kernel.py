@@ -147,6 +147,12 @@ def time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg,
 
 
 @_inline
+def shared_values(tf):
+    """The ``shared`` tuple of ``evaluate`` from ``time_info``'s ``tf``: (v, F_S, M_S, fractions)."""
+    return (tf[T_V], tf[T_FS], tf[T_MS], tf[T_FRAC], tf[T_FRAC + 1], tf[T_FRAC + 2], tf[T_FRAC + 3])
+
+
+@_inline
 def fill_rails(prof, tracks, ti, inv_spacing, rails, tag):
     """The rail under each slipper's segment (eq. 44) for every lane: ``_fill_slipper_rails``."""
     for s in range(N_SLOTS):
@@ -193,7 +199,8 @@ def fill_moved_rails(prof, tracks, ti, inv_spacing, last, rails, tag):
 def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, full, no_sign_change):
     """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40).
 
-    ``shared`` = (v, 1/Δ, F_S, M_S, then eq. (44)'s fraction per slipper), common to the lanes.
+    ``shared`` = (v, F_S, M_S, then eq. (44)'s fraction per slipper), common to the lanes
+    (``shared_values``).
     ``frozen`` takes the contact states from ``modes`` instead of deciding them from r (the
     converged integrator between located contact changes). ``full`` stores each slipper's spring,
     damper, total, state and rail height in ``ws`` (the observer's; the evaluation at a predicted
@@ -220,7 +227,7 @@ def rail_at(rails, s, b, VL, frac, v):
 @_inline
 def rails_lane(rails, b, VL, shared):
     """(rail heights, slope terms) under the four slippers for lane b (``rail_at``)."""
-    v, _, _, _, fr_0, fr_1, fr_2, fr_3 = shared
+    v, _, _, fr_0, fr_1, fr_2, fr_3 = shared
     r0, s0 = rail_at(rails, 0, b, VL, fr_0, v)
     r1, s1 = rail_at(rails, 1, b, VL, fr_1, v)
     r2, s2 = rail_at(rails, 2, b, VL, fr_2, v)
@@ -250,8 +257,8 @@ def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
         else:
             bg0b = fma(b0[j], ge, bg0b)
             bg1b = fma(b1[j], ge, bg1b)
-    fr0 = (shared[2] - (bg0a + bg0b)) + sf0
-    fr1 = (shared[3] - (bg1a + bg1b)) + sf1
+    fr0 = (shared[1] - (bg0a + bg0b)) + sf0
+    fr1 = (shared[2] - (bg1a + bg1b)) + sf1
     az = fma(sinv[0], fr0, sinv[1] * fr1)
     ath = fma(sinv[2], fr0, sinv[3] * fr1)
     f[n * VL + b] = az

@@ -34,10 +34,6 @@ from solver.ride.kernel import (
     N_SLOTS,
     OBS_ROWS,
     RAIL_ROWS,
-    T_FRAC,
-    T_FS,
-    T_MS,
-    T_V,
     T_X,
     W_STATE,
     evaluate,
@@ -45,6 +41,7 @@ from solver.ride.kernel import (
     observe_lanes,
     observe_slow,
     record,
+    shared_values,
     time_info,
     track_state,
 )
@@ -59,7 +56,7 @@ TINY = 1e-12  # a located change within TINY·h of the step's start switches wit
 def _at(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti, prof, tracks, rails, tag):
     time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
     fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-    return (tf[T_V], inv_spacing, tf[T_FS], tf[T_MS], tf[T_FRAC], tf[T_FRAC + 1], tf[T_FRAC + 2], tf[T_FRAC + 3])
+    return shared_values(tf)
 
 
 @_jit

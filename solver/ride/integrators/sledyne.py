@@ -29,9 +29,6 @@ from solver.ride.kernel import (
     N_SLOTS,
     RAIL_ROWS,
     T_FRAC,
-    T_FS,
-    T_MS,
-    T_V,
     T_X,
     evaluate,
     fill_moved_rails,
@@ -40,6 +37,7 @@ from solver.ride.kernel import (
     observe_slow,
     observe_slow_inline,
     record,
+    shared_values,
     time_info,
 )
 
@@ -73,11 +71,6 @@ def rk4_combine(y, k1, k2, k3, k4, h):
         y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@_inline
-def _shared(tf, inv_spacing):
-    return (tf[T_V], inv_spacing, tf[T_FS], tf[T_MS], tf[T_FRAC], tf[T_FRAC + 1], tf[T_FRAC + 2], tf[T_FRAC + 3])
-
-
 def scratch(n2: int, VL: int) -> tuple:
     """Work arrays of ``ride_batch`` (the compiled loop allocates nothing), each on cache lines of
     its own: batches run in threads, and these are written every step (``buffers``)."""
@@ -109,14 +102,14 @@ def _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, 
     n_st = prof.shape[1]
     time_info(t + 0.5 * h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
     fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-    sh = _shared(tf, inv_spacing)
+    sh = shared_values(tf)
     rk4_stage(yp, y, fn, 0.5 * h)
     evaluate(yp, k2, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
     rk4_stage(yp, y, k2, 0.5 * h)
     evaluate(yp, k3, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
     time_info(t + h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
     fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-    sh = _shared(tf, inv_spacing)
+    sh = shared_values(tf)
     rk4_stage(yp, y, k3, h)
     evaluate(yp, k4, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
     rk4_combine(y, fn, k2, k3, k4, h)
@@ -174,7 +167,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
     def at(t):
         time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
         fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-        return _shared(tf, inv_spacing)
+        return shared_values(tf)
 
     sh = at(t0)
     evaluate(y, fh[0], rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
@@ -195,7 +188,7 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
             X1 = tf[T_X]
         else:
             fill_moved_rails(prof, tracks, sched_i[step], inv_spacing, last, rails, tag)
-            sh = _shared(sched_f[step], inv_spacing)
+            sh = shared_values(sched_f[step])
             X1 = sched_f[step, T_X]
             predict(yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
             evaluate(yp, fp, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
