@@ -1,4 +1,5 @@
-"""solver.ride.fma: a·b + c with one rounding, checked against exact rational arithmetic."""
+"""solver.ride.fma (a·b + c with one rounding, checked against exact rational arithmetic) and the
+kernel's natural_slipper_force that uses it."""
 
 from fractions import Fraction
 
@@ -38,3 +39,19 @@ def test_fma_keeps_what_two_roundings_lose():
     _fma_all(np.array([1.0 + e]), np.array([1.0 - e]), np.array([-1.0]), out)
     assert (1.0 + e) * (1.0 - e) - 1.0 == 0.0  # the product rounds to 1
     assert out[0] == -(2.0**-60)  # exactly (1 + e)(1 − e) − 1 = −e²
+
+
+def test_natural_slipper_force_is_slipper_force_in_the_state_r_decides():
+    from solver.ride.contact import contact_state, natural_slipper_force, slipper_force
+
+    k, c, g = 9.6e5, 310.0, 0.0625
+    rng = np.random.default_rng(7)
+    rs = np.concatenate([[g, -g, 0.0, np.nextafter(g, 0.0), np.nextafter(-g, -1.0)], rng.uniform(-3 * g, 3 * g, 400)])
+    for r in rs:
+        rate = float(rng.standard_normal())
+        st = contact_state(r, g)
+        sp, dm, tot = slipper_force(r, rate, k, c, g, st)
+        sp2, dm2, tot2, st2 = natural_slipper_force(r, rate, k, c, g)
+        assert (sp2, dm2, st2) == (sp, dm, st)  # == treats −0 and +0 alike, as the kernel's results do
+        assert tot2 == _exact(-(c if st else 0.0), rate, sp)  # one rounding of spring − c·rate
+        assert abs(tot2 - tot) <= abs(np.spacing(tot))

@@ -54,17 +54,18 @@ def slipper_force(r, rate, stiffness, damping, half_gap, state):
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")
 def natural_slipper_force(r, rate, stiffness, damping, half_gap):
-    """``slipper_force`` in the state r decides (``contact_state``), the same IEEE operations on
-    every value it returns but with a shorter chain of them (the kernel's evaluation waits on
-    it): δ̄ = r − clamp(r, −g, g), which is r − g, r + g or r − r = 0, and the damper where
-    r ≥ g or r < −g. The total is spring − c·rate with one rounding (``fma``), so it can differ
-    from spring − damper in the last bit."""
+    """(spring, damper, total, state) of ``slipper_force`` in the state r decides, by a shorter chain
+    of operations (the kernel's evaluation waits on it). δ̄ = r − clamp(r, −g, g), which is r − g,
+    r + g or r − r = 0; the damper acts where r ≥ g or r < −g; the state is ``contact_state``'s,
+    from the same comparisons (an unused one costs nothing). Spring, damper and state equal
+    ``slipper_force``'s but for the sign of a zero; the total is spring − c·rate with one rounding
+    (``fma``), so it can differ from spring − damper in the last bit."""
     above, below = r >= half_gap, r < -half_gap
     edge = half_gap if above else r  # clamp(r, −g, g) by selects (min/max builtins do not vectorize)
     edge = -half_gap if below else edge
     spring = -stiffness * (r - edge)
     c = damping if above | below else 0.0  # the damper acts in contact only
-    return spring, c * rate, fma(-c, rate, spring)
+    return spring, c * rate, fma(-c, rate, spring), contact_state(r, half_gap)
 
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")

@@ -291,8 +291,7 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
                 dm = sp - lim
                 tot = lim
         else:  # the state r decides, as SLEDYNE did: the same forces by a shorter path
-            sp, dm, tot = natural_slipper_force(r, rate, kst[s], cst[s], gap[s])
-            st = contact_state(r, gap[s]) if full else 0.0
+            sp, dm, tot, st = natural_slipper_force(r, rate, kst[s], cst[s], gap[s])
         if full:
             ws[(5 * s + W_SPRING) * VL + b] = sp
             ws[(5 * s + W_DAMPER) * VL + b] = dm
