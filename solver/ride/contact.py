@@ -57,7 +57,7 @@ def natural_slipper_force(r, rate, stiffness, damping, half_gap):
     """(spring, damper, total, state) of ``slipper_force`` in the state r decides, by a shorter chain
     of operations (the kernel's evaluation waits on it). δ̄ = r − clamp(r, −g, g), which is r − g,
     r + g or r − r = 0; the damper acts where r ≥ g or r < −g; the state is ``contact_state``'s,
-    from the same comparisons (an unused one costs nothing). Spring, damper and state equal
+    from the same comparisons, by selects (an unused one costs nothing). Spring, damper and state equal
     ``slipper_force``'s but for the sign of a zero; the total is spring − c·rate with one rounding
     (``fma``), so it can differ from spring − damper in the last bit."""
     above, below = r >= half_gap, r < -half_gap
@@ -65,7 +65,9 @@ def natural_slipper_force(r, rate, stiffness, damping, half_gap):
     edge = -half_gap if below else edge
     spring = -stiffness * (r - edge)
     c = damping if above | below else 0.0  # the damper acts in contact only
-    return spring, c * rate, fma(-c, rate, spring), contact_state(r, half_gap)
+    state = 1.0 if above else 0.0  # contact_state's, by selects: a product of a comparison
+    state = -1.0 if below else state  # costs five conversion instructions a lane in vector code
+    return spring, c * rate, fma(-c, rate, spring), state
 
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")

@@ -332,7 +332,8 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
     The bound is the smaller of the plain Σ_j max_i|A_ij|·|η̈_j| and the incremental
     max_i|A_i·η̈_ref| + Σ_j max_i|A_ij|·|η̈_j − η̈_ref,j|, with η̈_ref the last step where the exact
     max was taken: the exact N·(k+2) products are then needed on 4.1 % of the thesis ride's steps
-    (7.5 % with the incremental bound alone, 19.7 % with the plain one).
+    (7.5 % with the incremental bound alone, 19.7 % with the plain one). Returns whether any lane
+    is flagged.
     """
     VL = len(tag)
     invk = slip[4]
@@ -355,18 +356,22 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
             d = abs(y[j * VL + b]) * node_bound[j]
             worst = d if d > worst else worst
         obs[O_NODE_NOW * VL + b] = est
-        flag = 1.0 - (est <= obs[O_NODE * VL + b]) * 1.0  # also when an η̈_j is not finite: est is not
-        flag += 1.0 - (worst <= bound) * 1.0
+        # comparisons combined as masks and turned into numbers by selects: a product of a
+        # comparison costs five conversion instructions a lane in vector code
+        look = not (est <= obs[O_NODE * VL + b])  # also when an η̈_j is not finite: est is not
+        look |= not (worst <= bound)
         for s in range(N_SLOTS):
             tot = ws[(5 * s + W_TOTAL) * VL + b]
-            st = ws[(5 * s + W_STATE) * VL + b]
-            flag += abs(tot) > obs[(O_PEAK + s) * VL + b]
-            obs[(O_CONTACT + s) * VL + b] += counting * h * abs(st)
-            obs[(O_IMPACTS + s) * VL + b] += counting * (st != obs[(O_PREV + s) * VL + b]) * abs(st)
-            obs[(O_PREV + s) * VL + b] = st
+            st = abs(ws[(5 * s + W_STATE) * VL + b])  # 1 in contact, 0 in the gap
+            look |= abs(tot) > obs[(O_PEAK + s) * VL + b]
+            obs[(O_CONTACT + s) * VL + b] += counting * h * st
+            new_contact = ws[(5 * s + W_STATE) * VL + b] != obs[(O_PREV + s) * VL + b]
+            obs[(O_IMPACTS + s) * VL + b] += counting * (st if new_contact else 0.0)
+            obs[(O_PREV + s) * VL + b] = ws[(5 * s + W_STATE) * VL + b]
+        flag = 1.0 if look else 0.0
         obs[O_FLAG * VL + b] = flag
-        flagged += flag > 0.0
-    return flagged
+        flagged += look
+    return flagged > 0
 
 
 @_inline
