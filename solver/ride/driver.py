@@ -38,12 +38,30 @@ class KernelInputs:
     slip: tuple
     modal: tuple
     sinv: tuple
-    node_bound: tuple
+    node_bound: tuple  # (max_i|A_ij|, c_j, d_j) of node_bounds
     nodes: np.ndarray  # the node matrix transposed, (k+2) × N
     loads: np.ndarray
     load_consts: np.ndarray
     vel: np.ndarray
     no_sign_change: bool
+
+
+def node_bounds(nodes_t: np.ndarray) -> tuple:
+    """The observer's bounds on max_i |A_i·x| over the mass points (``kernel.observe_lanes``), from
+    the node matrix transposed ((k+2) × N): (max_i|A_ij|, c, d) as three (k+2)-tuples.
+
+    |A_i·x| = |−A_i·x|, so each row is first signed to make its largest entry positive; c is the
+    centre of the box that holds the signed rows and d its half-widths, so |A_i·x| ≤ |c·x| + d·|x|
+    for every i. Rows of a sled's mass points are alike (most of a node's acceleration is z̈ + x_i θ̈
+    and the first modes), so the box is far tighter than Σ_j max_i|A_ij|·|x_j|. d is rounded up by
+    an ulp so the inequality holds for the stored c and d, not only for exact ones.
+    """
+    A = nodes_t.T
+    sign = np.where(A[np.arange(A.shape[0]), np.abs(A).argmax(axis=1)] < 0.0, -1.0, 1.0)
+    signed = A * sign[:, None]
+    centre = 0.5 * (signed.min(axis=0) + signed.max(axis=0))
+    half_width = np.nextafter(np.abs(signed - centre).max(axis=0), np.inf)
+    return tuple(tuple(float(x) for x in v) for v in (np.abs(nodes_t).max(axis=1), centre, half_width))
 
 
 def kernel_inputs(system: RideSystem, profile: RailProfile, velocity: Velocity) -> KernelInputs:
@@ -84,7 +102,7 @@ def kernel_inputs(system: RideSystem, profile: RailProfile, velocity: Velocity) 
         slip=slip,
         modal=modal,
         sinv=tuple(float(x) for x in sinv.ravel()),
-        node_bound=tuple(float(x) for x in np.abs(nodes_t).max(axis=1)),
+        node_bound=node_bounds(nodes_t),
         nodes=nodes_t,
         loads=ld.table(),
         load_consts=np.array([system.weight, ld.thrust_height, ld.drag_height, ld.cg_height, system.x_cg]),

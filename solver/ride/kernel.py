@@ -328,32 +328,38 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
 
     A lane is flagged when a slipper force beats its peak, when a cheap bound on every mass
     point's acceleration could beat the largest one so far, when an acceleration is not finite,
-    or when a slipper deflection or a modal displacement (|q_j|·max|φ_ij|) exceeds ``bound``.
-    The bound is the smaller of the plain Σ_j max_i|A_ij|·|η̈_j| and the incremental
-    max_i|A_i·η̈_ref| + Σ_j max_i|A_ij|·|η̈_j − η̈_ref,j|, with η̈_ref the last step where the exact
-    max was taken: the exact N·(k+2) products are then needed on 4.1 % of the thesis ride's steps
-    (7.5 % with the incremental bound alone, 19.7 % with the plain one). Returns whether any lane
-    is flagged.
+    or when a slipper deflection or a modal displacement (|q_j|·max_i|φ_ij|) exceeds ``bound``.
+    ``node_bound`` = (max_i|A_ij|, c, d) of ``driver.node_bounds``: every row A_i of the node
+    matrix, signed, lies in the box c ± d, so |A_i·x| ≤ |c·x| + d·|x|. The bound on
+    max_i|A_i·η̈| is the smaller of that at x = η̈ and of max_i|A_i·η̈_ref| plus it at
+    x = η̈ − η̈_ref, with η̈_ref the last step where the exact max was taken: the exact N·(k+2)
+    products are then needed on 1.8 % of the thesis ride's steps (3.5 % with max_i|A_ij| in place
+    of the box, 17.5 % with Σ_j max_i|A_ij|·|η̈_j| alone). Returns whether any lane is flagged.
     """
     VL = len(tag)
     invk = slip[4]
-    n = len(node_bound)
+    largest, centre, half_width = node_bound
+    n = len(largest)
     counting = (h > 0.0) * 1.0
     flagged = 0
     for b in range(VL):
-        est = obs[O_NODE_REF * VL + b]
-        plain = 0.0
+        dot = spread = dot_step = spread_step = 0.0
         for j in range(n):
             fj = f[(n + j) * VL + b]
-            plain += node_bound[j] * abs(fj)
-            est += node_bound[j] * abs(fj - obs[(O_XREF + j) * VL + b])
+            dj = fj - obs[(O_XREF + j) * VL + b]
+            dot += centre[j] * fj
+            spread += half_width[j] * abs(fj)
+            dot_step += centre[j] * dj
+            spread_step += half_width[j] * abs(dj)
+        plain = abs(dot) + spread
+        est = obs[O_NODE_REF * VL + b] + (abs(dot_step) + spread_step)
         est = plain if plain < est else est  # both bound max_i|A_i·η̈|: the tighter one
         worst = 0.0
         for s in range(N_SLOTS):
             d = abs(ws[(5 * s + W_SPRING) * VL + b]) * invk[s]
             worst = d if d > worst else worst
         for j in range(2, n):
-            d = abs(y[j * VL + b]) * node_bound[j]
+            d = abs(y[j * VL + b]) * largest[j]
             worst = d if d > worst else worst
         obs[O_NODE_NOW * VL + b] = est
         # comparisons combined as masks and turned into numbers by selects: a product of a
@@ -401,7 +407,7 @@ def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
     """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. ``node_bound`` only
     gives the compile-time k+2, so the inner loop unrolls (with a run-time k+2 the ride was 13 %
     slower)."""
-    n, N = len(node_bound), nodes_t.shape[1]
+    n, N = len(node_bound[0]), nodes_t.shape[1]
     for i in range(N):  # vectorized over the mass points; the k+2 terms unroll
         a = 0.0
         for j in range(n):
@@ -419,7 +425,8 @@ def observe_slow_inline(
     so the N accelerations of a lane are computed mass points innermost (vectorized). ``invk``
     is the slippers' 1/k_s (``slip[4]``). Returns the number of lanes that diverged now."""
     VL = len(tag)
-    n = len(node_bound)
+    largest = node_bound[0]
+    n = len(largest)
     fresh = 0
     for b in range(VL):
         if obs[O_FLAG * VL + b] == 0.0 or status[b] != 0:
@@ -438,7 +445,7 @@ def observe_slow_inline(
                     break
             if kind == DIV_NONE:
                 for j in range(2, n):
-                    d = abs(y[j * VL + b]) * node_bound[j]
+                    d = abs(y[j * VL + b]) * largest[j]
                     if not d <= bound:
                         kind, where, value = DIV_MODE, j - 2, d
                         break
