@@ -9,7 +9,7 @@ import pytest
 from test_ride_closed_forms import I_SLED, LEVER, M_SLED, flat_profile, rigid_system
 
 from solver.rail.profile import RailProfile
-from solver.ride.driver import n_steps_for, ride, simulate, step_for
+from solver.ride.driver import n_steps_for, node_bounds, ride, simulate, step_for
 from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity, build_system, pece_root_modulus
 from solver.ride.errors import RideDivergenceError, RideInputError
 from solver.ride.synthetic import thesis_like_sled
@@ -183,6 +183,22 @@ def test_max_node_acceleration_is_the_max_over_the_history():
     assert res.node_max["value"] == pytest.approx(abs(a[i]), rel=1e-12)
     assert res.node_max["node"] == i[1] and res.node_max["time"] == pytest.approx(res.history.t[i[0]], rel=1e-12)
     assert res.node_max["in_g"] == pytest.approx(abs(a[i]) / system.units.gravity, rel=1e-12)
+
+
+def test_the_observers_node_bound_holds_for_every_mass_point():
+    """driver.node_bounds: |A_i·x| ≤ |c·x| + d·|x| for every row (the observer skips the exact
+    max_i|A_i·x| wherever the bound cannot beat the largest so far), in floating point, for mixed
+    signs, a zero column and the thesis-like sled's node matrix."""
+    rng = np.random.default_rng(7)
+    system, _ = _rough_ride_setup(1)
+    mats = [system.node_matrix, rng.normal(size=(40, 8)) * rng.choice([-1.0, 1.0], size=(40, 1))]
+    mats[1][:, 3] = 0.0
+    for A in mats:
+        largest, centre, half_width = map(np.array, node_bounds(np.ascontiguousarray(A.T)))
+        assert np.array_equal(largest, np.abs(A).max(axis=0))
+        x = rng.normal(size=(20_000, A.shape[1])) * np.logspace(-3, 3, A.shape[1])
+        exact = np.abs(x @ A.T).max(axis=1)
+        assert np.all(exact <= np.abs(x @ centre) + np.abs(x) @ half_width)
 
 
 def test_peaks_and_counts_agree_with_the_history():
