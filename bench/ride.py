@@ -107,6 +107,14 @@ def main(argv=None) -> int:
     ap.add_argument("--ensemble-repeat", type=int, default=3, help="repeats of the ensemble timing (best is kept)")
     ap.add_argument("--no-scipy", action="store_true", help="skip the solve_ivp comparison")
     ap.add_argument(
+        "--convergence",
+        type=int,
+        default=0,
+        metavar="RIDES",
+        help="also: the peak distribution's convergence over RIDES rails (converged mode at h and h/2, "
+        "SLEDYNE mode at 10-80 steps a station; ~5 min for 6000)",
+    )
+    ap.add_argument(
         "--sensitivity",
         action="store_true",
         help="also: peaks under a 1e-12 in change of z(0), and converged-mode refinement of the thesis ride (~30 s)",
@@ -179,6 +187,8 @@ def main(argv=None) -> int:
     print("  (timings on a shared machine are contended; re-measure on a quiet one)")
     if args.sensitivity:
         out["sensitivity"] = sensitivity(prep1)
+    if args.convergence:
+        out["convergence"] = ensemble_convergence(args.convergence, args.threads)
     if args.json:
         print(json.dumps(out))
     return 0
@@ -212,6 +222,50 @@ def sensitivity(prep) -> dict:
           "to", {n: round(v) for n, v in out["peaks_after_1e-12_in"].items()})  # fmt: skip
     print("  force histories part by 1e-9 / 1e-6 / 1e-3 of the peak after t =", list(first.values()), "s")
     print("  converged mode, peak change per halving:", [c for _, c in out["converged_levels"]])
+    return out
+
+
+def _mean_change(new: np.ndarray, old: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per slipper: the change of the mean peak from ``old`` to ``new`` (rides × slippers, the same
+    rails) relative to the old mean, and its standard error from the paired differences."""
+    d = new - old
+    scale = old.mean(axis=0)
+    return d.mean(axis=0) / scale, d.std(axis=0, ddof=1) / np.sqrt(len(d)) / scale
+
+
+def ensemble_convergence(rides: int, threads: int | None) -> dict:
+    """Whether the *distribution* of the thesis ride's peaks has converged (the pathwise peaks cannot:
+    ``sensitivity``). Over the same ``rides`` rails: converged mode at h and h/2 (the issue's 0.5 %
+    criterion, on the ensemble mean with its standard error), and SLEDYNE mode at 10, 20, 40 and 80
+    steps a station against converged mode's h/2 (docs/ride.md, "In distribution")."""
+    prep = baseline(rides)
+    kw = prep.ride_kwargs()
+    t = time.perf_counter()
+    conv, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "integrator": "converged",
+                       "max_refinements": 1, "min_refinements": 1, "tolerance": 0.0})  # fmt: skip
+    conv_s = time.perf_counter() - t
+    coarse, fine = (np.array(lv["peak_forces"]) for lv in conv.integration.levels)
+    names = list(conv.slipper_names)
+    change, se = _mean_change(fine, coarse)
+    out = {
+        "rides": rides,
+        "slippers": names,
+        "converged_s": conv_s,
+        "converged_mean_peak_h2": fine.mean(axis=0).tolist(),
+        "converged_mean_change_h_to_h2": change.tolist(),
+        "converged_mean_change_se": se.tolist(),
+        "sledyne": {},
+    }
+    print(f"  ensemble convergence over {rides} rails (converged mode, h -> h/2, {conv_s:.0f} s):")
+    for name, m, c, e in zip(names, fine.mean(axis=0), change, se, strict=True):
+        print(f"    {name}: mean peak {m:9.0f}  change {100 * c:+.3f} % ± {100 * e:.3f} % (1 SE)")
+    for sps in (10, 20, 40, 80):
+        ens, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "steps_per_station": float(sps)})
+        c, e = _mean_change(ens.peak_force, fine)
+        out["sledyne"][sps] = {"mean_peak": ens.peak_force.mean(axis=0).tolist(), "vs_converged": c.tolist(),
+                               "se": e.tolist()}  # fmt: skip
+        print(f"    SLEDYNE, {sps:2d} steps a station: mean peaks vs converged h/2 (%):",
+              " ".join(f"{100 * x:+.2f}±{100 * y:.2f}" for x, y in zip(c, e, strict=True)))  # fmt: skip
     return out
 
 
