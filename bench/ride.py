@@ -20,6 +20,7 @@ about a minute, then it is cached on disk).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -111,8 +112,8 @@ def main(argv=None) -> int:
         type=int,
         default=0,
         metavar="RIDES",
-        help="also: the peak distribution's convergence over RIDES rails (converged mode at h and h/2, "
-        "SLEDYNE mode at 10-80 steps a station; ~5 min for 6000)",
+        help="also: the peak distribution's convergence over RIDES rails (converged mode at h, h/2 and "
+        "h/4, SLEDYNE mode at 10-80 steps a station; ~25 min for 12000 on 2 cores)",
     )
     ap.add_argument(
         "--sensitivity",
@@ -235,36 +236,43 @@ def _mean_change(new: np.ndarray, old: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def ensemble_convergence(rides: int, threads: int | None) -> dict:
     """Whether the *distribution* of the thesis ride's peaks has converged (the pathwise peaks cannot:
-    ``sensitivity``). Over the same ``rides`` rails: converged mode at h and h/2 (the issue's 0.5 %
-    criterion, on the ensemble mean with its standard error), and SLEDYNE mode at 10, 20, 40 and 80
-    steps a station against converged mode's h/2 (docs/ride.md, "In distribution")."""
+    ``sensitivity``). Over the same ``rides`` rails: converged mode at h, h/2 and h/4 (the issue's 0.5 %
+    criterion, on the ensemble mean with its standard error, for each halving), and SLEDYNE mode at 10,
+    20, 40 and 80 steps a station against converged mode's h/4 (docs/ride.md, "In distribution")."""
     prep = baseline(rides)
     kw = prep.ride_kwargs()
     t = time.perf_counter()
     conv, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "integrator": "converged",
-                       "max_refinements": 1, "min_refinements": 1, "tolerance": 0.0})  # fmt: skip
+                       "max_refinements": 2, "min_refinements": 2, "tolerance": 0.0})  # fmt: skip
     conv_s = time.perf_counter() - t
-    coarse, fine = (np.array(lv["peak_forces"]) for lv in conv.integration.levels)
+    levels = [np.array(lv["peak_forces"]) for lv in conv.integration.levels]  # h, h/2, h/4
+    finest = levels[-1]
     names = list(conv.slipper_names)
-    change, se = _mean_change(fine, coarse)
+    steps = ("h", "h/2", "h/4")
     out = {
         "rides": rides,
         "slippers": names,
         "converged_s": conv_s,
-        "converged_mean_peak_h2": fine.mean(axis=0).tolist(),
-        "converged_mean_change_h_to_h2": change.tolist(),
-        "converged_mean_change_se": se.tolist(),
+        "converged_mean_peak": [lv.mean(axis=0).tolist() for lv in levels],
+        "converged_halvings": [],
         "sledyne": {},
     }
-    print(f"  ensemble convergence over {rides} rails (converged mode, h -> h/2, {conv_s:.0f} s):")
-    for name, m, c, e in zip(names, fine.mean(axis=0), change, se, strict=True):
-        print(f"    {name}: mean peak {m:9.0f}  change {100 * c:+.3f} % ± {100 * e:.3f} % (1 SE)")
+    print(f"  ensemble convergence over {rides} rails (converged mode at h, h/2, h/4: {conv_s:.0f} s)")
+    for k, (old, new) in enumerate(itertools.pairwise(levels)):
+        change, se = _mean_change(new, old)
+        out["converged_halvings"].append({"mean_change": change.tolist(), "se": se.tolist()})
+        print(f"    converged, {steps[k]} -> {steps[k + 1]}: mean peak change (%, ± 1 SE)",
+              " ".join(f"{n} {100 * c:+.3f}±{100 * e:.3f}" for n, c, e in zip(names, change, se, strict=True)))  # fmt: skip
+    print(
+        "    converged, mean peaks at h/4:",
+        " ".join(f"{n} {m:.0f}" for n, m in zip(names, finest.mean(axis=0), strict=True)),
+    )
     for sps in (10, 20, 40, 80):
         ens, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "steps_per_station": float(sps)})
-        c, e = _mean_change(ens.peak_force, fine)
+        c, e = _mean_change(ens.peak_force, finest)
         out["sledyne"][sps] = {"mean_peak": ens.peak_force.mean(axis=0).tolist(), "vs_converged": c.tolist(),
                                "se": e.tolist()}  # fmt: skip
-        print(f"    SLEDYNE, {sps:2d} steps a station: mean peaks vs converged h/2 (%):",
+        print(f"    SLEDYNE, {sps:2d} steps a station: mean peaks vs converged h/4 (%):",
               " ".join(f"{100 * x:+.2f}±{100 * y:.2f}" for x, y in zip(c, e, strict=True)))  # fmt: skip
     return out
 
