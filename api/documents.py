@@ -19,13 +19,11 @@ import yaml
 from fastapi import Request
 
 from api.problems import FieldError, Problem, invalid, invalid_field, too_large, validation_errors
+from solver.fe.io import FORMAT_SUFFIX
 
 JSON_TYPES = ("application/json",)
 YAML_TYPES = ("application/yaml", "application/x-yaml", "text/yaml", "text/x-yaml")
 DECK_TYPES = ("text/plain", "application/octet-stream", "application/x-nastran", "text/x-nastran")
-MODEL_FORMATS = {".bdf": "bdf", ".dat": "bdf", ".inp": "bdf", ".nas": "bdf", ".blk": "bdf", ".bulk": "bdf"}
-MODEL_FORMATS |= {".yaml": "yaml", ".yml": "yaml", ".json": "json"}
-SUFFIX = {"bdf": ".bdf", "yaml": ".yaml", "json": ".json"}
 
 
 def media_type(request: Request) -> str:
@@ -163,7 +161,7 @@ def read_model(text: str, fmt: str, filename: str | None) -> UploadedModel:
             return UploadedModel(text, fmt, "modal", filename, modal.units)
     # The readers take files: the upload goes to a private temporary one (never a path the client names).
     with tempfile.TemporaryDirectory(prefix="sledyne-upload-") as tmp:
-        path = Path(tmp) / f"model{SUFFIX[fmt]}"
+        path = Path(tmp) / f"model{FORMAT_SUFFIX[fmt]}"
         path.write_text(text, encoding="utf-8")
         try:
             model = load_model(path)

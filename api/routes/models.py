@@ -18,7 +18,7 @@ from starlette.datastructures import UploadFile
 
 from api import queries
 from api.deps import ArchiveDep, Reader, SettingsDep, Writer
-from api.documents import DECK_TYPES, MODEL_FORMATS, YAML_TYPES, decode, media_type, read_body, read_model
+from api.documents import DECK_TYPES, YAML_TYPES, decode, media_type, read_body, read_model
 from api.modes import modal_model_modes, modes
 from api.negotiation import IMMUTABLE, choose, immutable, json_bytes
 from api.pagination import Cursor, Limit, fetch, link_next
@@ -28,6 +28,7 @@ from api.settings import API_PREFIX
 from archive.identity import document_hash
 from archive.records import ModelRecord
 from archive.store import Archive, NotFoundError
+from solver.fe.io import model_format
 from worker.execute import MODEL_REF
 
 router = APIRouter(prefix="/models", tags=["models"])
@@ -136,7 +137,7 @@ async def upload_model(
             raise invalid_field("file", "the multipart form needs the model in a file field named 'file'")
         data = await upload.read()
         filename = PurePath(upload.filename or "model").name
-        fmt = format or MODEL_FORMATS.get(PurePath(filename).suffix.lower(), "bdf")
+        fmt = format or model_format(filename) or "bdf"
         form_title = form.get("title")
         title = title or (form_title if isinstance(form_title, str) else None)
     elif kind in DECK_TYPES or kind in YAML_TYPES or kind in ("application/json", ""):

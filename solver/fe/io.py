@@ -1,4 +1,9 @@
-"""``load_model``: a structural model from a file, NASTRAN deck or native YAML/JSON, by extension."""
+"""``load_model``: a structural model from a file, NASTRAN deck or native YAML/JSON, by extension.
+
+The model-format table lives here, once: a file's format by its suffix (``model_format``) and the
+suffix a stored document of a format is written back under (``FORMAT_SUFFIX``). The CLI, the API,
+the archive and the viewer all read it, so every one of them accepts the same files.
+"""
 
 from __future__ import annotations
 
@@ -15,6 +20,15 @@ from solver.fe.model import StructuralModel
 
 DECK_SUFFIXES = (".bdf", ".dat", ".inp", ".nas", ".blk", ".bulk")
 NATIVE_SUFFIXES = (".yaml", ".yml", ".json")
+# Suffix → the format a model document is stored as ("bdf" is every NASTRAN bulk-data deck).
+MODEL_FORMATS = dict.fromkeys(DECK_SUFFIXES, "bdf") | {".yaml": "yaml", ".yml": "yaml", ".json": "json"}
+# Format → the suffix its document is written to a file under, for the readers that go by suffix.
+FORMAT_SUFFIX = {"bdf": ".bdf", "yaml": ".yaml", "json": ".json"}
+
+
+def model_format(filename: str | os.PathLike) -> str | None:
+    """The format of a model file by its suffix (``bdf``, ``yaml``, ``json``); None when unknown."""
+    return MODEL_FORMATS.get(Path(filename).suffix.lower())
 
 
 def load_model(path: str | os.PathLike, *, skip_unsupported: bool = False) -> StructuralModel:

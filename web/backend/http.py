@@ -25,22 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.fe.io import FORMAT_SUFFIX, model_format
 from solver.fe.model import StructuralModel
 from web.backend import BackendError, CaseResult, JobState, ModelEntry, RideInputs, StudyData, StudyEntry
 
 API_PREFIX = "/api/v1"
 KEY_VARIABLE = "SLEDYNE_API_KEY"
 TIMEOUT_S = 60.0
-MODEL_SUFFIX = {"bdf": ".bdf", "json": ".json", "yaml": ".yaml"}
-UPLOAD_FORMATS = {
-    ".bdf": "bdf",
-    ".dat": "bdf",
-    ".inp": "bdf",
-    ".nas": "bdf",
-    ".yaml": "yaml",
-    ".yml": "yaml",
-    ".json": "json",
-}
 
 
 class ApiBackend:
@@ -132,7 +123,7 @@ class ApiBackend:
         """The model's document as a local file (fetched once per content hash)."""
         digest = ref.removeprefix("archive:")
         meta = self._json(f"/models/{digest}")
-        path = self._cache_dir / f"{digest}{MODEL_SUFFIX.get(meta.get('format'), '.bdf')}"
+        path = self._cache_dir / f"{digest}{FORMAT_SUFFIX.get(meta.get('format'), '.bdf')}"
         if not path.exists():
             document = self._request("GET", f"/models/{digest}/document").content
             temp = path.with_suffix(path.suffix + ".tmp")
@@ -156,9 +147,9 @@ class ApiBackend:
         return model
 
     def add_model(self, filename: str, content: bytes) -> ModelEntry:
-        suffix = Path(filename).suffix.lower()
         files = {"file": (Path(filename).name, content, "application/octet-stream")}
-        params = {"format": UPLOAD_FORMATS[suffix]} if suffix in UPLOAD_FORMATS else None
+        fmt = model_format(filename)
+        params = {"format": fmt} if fmt else None
         m = self._request("POST", "/models", write=True, files=files, data={"title": filename}, params=params).json()
         return ModelEntry(m["ref"], f"{m.get('title') or filename} (API {m['id']})", "uploaded", None, m.get("units"))
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from solver.fe.io import load_model
+from solver.fe.io import DECK_SUFFIXES, MODEL_FORMATS, load_model
 from solver.fe.model import StructuralModel
 from web.backend import (
     BackendError,
@@ -32,15 +32,6 @@ from web.backend import (
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
 EXAMPLE = "example:"
 ARCHIVED = "archive:"
-DECK_FORMATS = {
-    ".bdf": "bdf",
-    ".dat": "bdf",
-    ".inp": "bdf",
-    ".nas": "bdf",
-    ".yaml": "yaml",
-    ".yml": "yaml",
-    ".json": "json",
-}
 JOB_PREFIX = "local-"
 
 
@@ -85,7 +76,7 @@ class LocalBackend:
             return
         grids = _example_slipper_grids(self.examples_dir)
         for path in sorted(self.examples_dir.iterdir()):
-            if path.suffix.lower() in (".bdf", ".dat", ".nas"):
+            if path.suffix.lower() in DECK_SUFFIXES:
                 yield ModelEntry(
                     EXAMPLE + path.name, f"{path.name} (bundled example)", "bundled example", grids.get(path.name)
                 )
@@ -141,8 +132,8 @@ class LocalBackend:
         from solver.fe.errors import ModelError
 
         suffix = Path(filename).suffix.lower()
-        if suffix not in DECK_FORMATS:
-            raise BackendError(f"{filename}: not a model file (known: {' '.join(DECK_FORMATS)})")
+        if suffix not in MODEL_FORMATS:
+            raise BackendError(f"{filename}: not a model file (known: {' '.join(MODEL_FORMATS)})")
         text = content.decode("utf-8", errors="replace")
         with tempfile.TemporaryDirectory() as tmp:
             probe = Path(tmp) / f"upload{suffix}"
@@ -151,7 +142,7 @@ class LocalBackend:
                 model = load_model(probe)
             except ModelError as exc:
                 raise BackendError(f"{filename}: {exc}") from None
-        record = self.archive.put_model(text, DECK_FORMATS[suffix], title=filename, units=model.units)
+        record = self.archive.put_model(text, MODEL_FORMATS[suffix], title=filename, units=model.units)
         key = ARCHIVED + record.content_hash
         with self._lock:
             self._models[key] = model
