@@ -66,7 +66,7 @@ def test_the_basis_is_stiffness_orthogonal_and_the_modes_mass_normalized(sled):
     omega2 = (2 * np.pi * cb.frequencies_hz) ** 2
     np.testing.assert_allclose(np.diag(K)[nb:], omega2, rtol=1e-8, atol=1e-6 * scale)
     np.testing.assert_allclose(M[nb:, nb:], np.eye(cb.n_modes), atol=1e-9)
-    assert cb.rigid.sum() == 1  # fore-aft: slippers do not restrain x
+    assert cb.rigid_motions == ("x",)  # fore-aft: slippers do not restrain x
     x_motion = cb.basis.reshape(-1, 6, cb.basis.shape[1])[:, 0, nb]
     np.testing.assert_allclose(x_motion, x_motion[0], rtol=1e-8)
 
@@ -77,7 +77,10 @@ def test_a_statically_determinate_boundary_gives_rigid_constraint_modes(sled):
     three = (BoundaryDof("F1", 61, 3), BoundaryDof("F2", 63, 3), BoundaryDof("A1", 11, 3))
     cb3 = reduce_at_slippers(sled, three, 6, use_case_spc=False)  # the deck's SPC holds all four slippers
     K4 = reduce_at_slippers(sled, slipper_boundary(SLIPPERS, "3"), 6).stiffness[:4, :4]
-    assert cb3.rigid.sum() == 3  # fore-aft, sway and yaw are free
+    assert cb3.rigid_motions == ("x", "y", "rz")  # fore-aft, sway and yaw are free, named apart
+    R = cb3.basis[:, 3:6].reshape(-1, 6, 3)
+    np.testing.assert_allclose(R[:, 1, 1], R[0, 1, 1], rtol=1e-9)  # every grid moves alike in y
+    assert np.abs(R[:, [0, 2], 1]).max() < 1e-9 * np.abs(R[:, 1, 1]).max()  # sway is pure y translation
     stiff = np.abs(cb3.stiffness).max()
     assert np.abs(cb3.stiffness[:3, :3]).max() < 1e-9 * stiff
     eig4 = np.linalg.eigvalsh(K4)

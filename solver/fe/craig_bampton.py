@@ -67,6 +67,7 @@ class CraigBamptonModel:
     grids: tuple[int, ...]  # grid ids in basis row order (six rows each)
     frequencies_hz: np.ndarray  # fixed-interface modes, 0 for the unrestrained rigid motions
     rigid: np.ndarray  # bool, per fixed-interface mode
+    rigid_motions: tuple[str, ...] = ()  # what each rigid mode is: "x", "y", "z", "rx", "ry", "rz" (about the cg)
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -115,16 +116,17 @@ def reduce_at_slippers(
     elastic = np.flatnonzero(~fixed.rigid)[:n_modes]
     if elastic.size < n_modes:
         raise ModelError(f"only {elastic.size} fixed-interface modes could be extracted, {n_modes} were asked for")
+    rigid_cd, rigid_names = _aligned_rigid(model, system, fixed.shapes_cd[:, keep])
+    phi = np.hstack([rigid_cd, fixed.shapes_cd[:, elastic]])
     order = np.concatenate([keep, elastic])
-    phi = fixed.shapes_cd[:, order]
-    rigid_cd = fixed.shapes_cd[:, keep]
     psi = _constraint_modes(free_model, system, cons, b_cols, rigid_cd)
     basis_cd = np.hstack([psi, phi])
     M = _symmetric(basis_cd.T @ (system.M @ basis_cd))
     K = _symmetric(basis_cd.T @ (system.K @ basis_cd))
     if keep.size:
-        labels = ", ".join(_rigid_label(system, fixed.shapes[:, j]) for j in keep)
-        notes.append(f"rigid motions the slippers do not restrain, kept as zero-frequency coordinates: {labels}")
+        notes.append(
+            "rigid motions the slippers do not restrain, kept as zero-frequency coordinates: " + ", ".join(rigid_names)
+        )
     return CraigBamptonModel(
         units=model.units,
         boundary=tuple(boundary),
@@ -134,6 +136,7 @@ def reduce_at_slippers(
         grids=tuple(g.id for g in model.grids),
         frequencies_hz=fixed.frequencies_hz[order],
         rigid=fixed.rigid[order],
+        rigid_motions=tuple(rigid_names),
         notes=notes + fixed.notes,
     )
 
@@ -232,15 +235,55 @@ def _rigid_supports(rigid_interior: np.ndarray) -> np.ndarray:
     return np.sort(piv[: rigid_interior.shape[1]])
 
 
-def _rigid_label(system: AssembledSystem, shape_basic: np.ndarray) -> str:
-    """The rigid motion a zero-frequency mode mostly is (translation or rotation about an axis)."""
-    g = shape_basic.reshape(-1, 6)
-    trans = np.abs(g[:, :3]).mean(axis=0)
-    spread = np.abs(g[:, :3] - g[:, :3].mean(axis=0)).mean(axis=0)
-    axis = int(np.argmax(trans))
-    if spread[axis] < 1e-6 * max(trans[axis], 1e-300):
-        return f"translation {'xyz'[axis]}"
-    return f"rotation about {'xyz'[int(np.argmax(np.abs(g[:, 3:]).mean(axis=0)))]}"
+def rigid_motions(model: StructuralModel, system: AssembledSystem) -> np.ndarray:
+    """(n_dof, 6) displacement-system components of unit translations x, y, z and unit rotations
+    about axes through the centre of mass (from the lumped translational masses)."""
+    xyz = model.xyz
+    m = system.mass_diagonal_basic.reshape(-1, 6)[:, 0]
+    centre = (m[:, None] * xyz).sum(axis=0) / m.sum() if m.sum() > 0 else xyz.mean(axis=0)
+    r = xyz - centre
+    G = np.zeros((len(xyz), 6, 6))
+    for a in range(3):
+        G[:, a, a] = 1.0
+        axis = np.zeros(3)
+        axis[a] = 1.0
+        G[:, :3, 3 + a] = np.cross(axis, r)
+        G[:, 3 + a, 3 + a] = 1.0
+    return system.from_basic(G.reshape(-1, 6))
+
+
+def _aligned_rigid(model, system: AssembledSystem, rigid_cd: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """The zero-frequency modes re-expressed as the named rigid motions they span, mass-normalized.
+
+    The eigensolver returns any basis of a repeated zero root (e.g. sway mixed with yaw when no
+    slipper is lateral); the ride needs fore-aft apart (its motion is prescribed) and every result
+    needs names. Each rigid motion that lies in the zero-frequency span is taken in the order x, y, z,
+    rx, ry, rz and made M-orthogonal to the ones before it."""
+    if rigid_cd.shape[1] == 0:
+        return rigid_cd, []
+    M = system.M
+    G = rigid_motions(model, system)
+    chosen, names = [], []
+    for a, name in enumerate(COMPONENT_LABELS.values()):
+        g = G[:, a]
+        inside = rigid_cd @ (rigid_cd.T @ (M @ g))  # its M-projection on the zero-frequency span
+        norm_g = float(g @ (M @ g))
+        if norm_g <= 0 or float(inside @ (M @ inside)) < (1 - 1e-6) * norm_g:
+            continue
+        for c in chosen:
+            inside = inside - c * float(c @ (M @ inside))
+        size = float(inside @ (M @ inside))
+        if size > 1e-6 * norm_g:
+            chosen.append(inside / np.sqrt(size))
+            names.append(name)
+        if len(chosen) == rigid_cd.shape[1]:
+            break
+    if len(chosen) < rigid_cd.shape[1]:
+        raise ModelError(
+            f"the sled held at its slippers has {rigid_cd.shape[1]} zero-frequency modes, of which only "
+            f"{len(chosen)} are rigid motions ({', '.join(names) or 'none'}): the others are mechanisms"
+        )
+    return np.column_stack(chosen), names
 
 
 def _symmetric(A) -> np.ndarray:
