@@ -2,19 +2,23 @@
 
 Metadata (models, studies, cases, runs, artifacts) lives in a SQL database through SQLAlchemy: SQLite in
 the data directory by default, PostgreSQL when ``SLEDYNE_DATABASE_URL`` names one. Arrays live in
-immutable, content-addressed HDF5 files; study summary tables in Parquet. The MLflow split: the database
-says what exists, the files hold the numbers, and a file is always written (atomically) before the row
-that points at it, so a crash never leaves a row without its data.
+immutable, content-addressed HDF5 files; study summary tables in Parquet. The database says what
+exists, the files hold the numbers, and a file is always written (atomically) before the row that
+points at it, so a crash never leaves a row without its data (docs/design.md §10).
 
-* :mod:`archive.settings` — where the archive lives (environment variables with defaults);
-* :mod:`archive.identity` — canonical documents and their content hashes (run identity, cache keys);
-* :mod:`archive.arrays` — the content-addressed HDF5 array store;
-* :mod:`archive.tables` / :mod:`archive.db` — the ORM tables, engines, Alembic migrations;
-* :mod:`archive.records` — the immutable records handed to callers;
-* :mod:`archive.summary_table` — a study's runs as an Arrow table / Parquet file;
-* :mod:`archive.store` — :class:`Archive`, the API everyone else uses.
+* :mod:`archive.store` — :class:`Archive`, the API everyone else uses (run life cycle, artifacts);
+* :mod:`archive.settings` / :mod:`archive.db` / :mod:`archive.tables` — where it lives, engines, ORM, migrations;
+* :mod:`archive.identity` / :mod:`archive.arrays` — content hashes, the content-addressed HDF5 store;
+* :mod:`archive.references` / :mod:`archive.inputs` / :mod:`archive.materialize` — ``archive:<hash>``
+  names, a run's decoded inputs, archived models as local files;
+* :mod:`archive.submission` / :mod:`archive.execute` / :mod:`archive.reduce` / :mod:`archive.replay` —
+  a study planned into runs, a run executed (the one task body), a study reduced to tables, one
+  realization ridden again;
+* :mod:`archive.queue` — the queue's task names and Celery configuration, shared by workers and API.
 
-The solver never imports this package; this package may import solver types.
+May import: solver and itself, with its storage libraries (SQLAlchemy, Alembic, h5py, pyarrow,
+pydantic-settings); never worker, api, web or cli, nor a web framework or Celery itself
+(tests/test_architecture.py).
 """
 
 from archive.records import (
