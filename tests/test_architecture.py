@@ -83,6 +83,8 @@ class Import:
     def __str__(self) -> str:
         return f"{self.source} → {self.target} ({self.where})"
 
+    __repr__ = __str__  # a failing test lists its fixture's imports: keep them one line each
+
 
 def module_files(root: Path, packages=PACKAGES) -> dict[str, Path]:
     """Every module of the packages by dotted name; a package is its ``__init__.py``."""
