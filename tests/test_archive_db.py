@@ -1,14 +1,11 @@
 """Schema and connections: migrations on an empty database, revision = ORM, SQLite settings, settings."""
 
-# Fixtures come from archive_backends (tests/conftest.py is shared): imported, then redefined as parameters.
-# ruff: noqa: F811
-
 from pathlib import Path
 
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from archive_backends import settings, start_worker  # noqa: F401
+from archive_backends import start_worker
 from sqlalchemy import inspect, text
 
 from archive import Archive, ArchiveSettings, db

@@ -1,12 +1,8 @@
 """Study summary tables: one row per (case, realization), typed columns, Parquet readable by pyarrow."""
 
-# Fixtures come from archive_backends (tests/conftest.py is shared): imported, then redefined as parameters.
-# ruff: noqa: F811
-
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from archive_backends import archive, settings  # noqa: F401
 from sqlalchemy import bindparam, update
 
 from archive import RunKey

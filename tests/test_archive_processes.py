@@ -5,15 +5,12 @@ A crash is made exact with the archive's pause hook: ``SLEDYNE_ARCHIVE_PAUSE_AT=
 writer there, the test waits for its marker file and kills it with SIGKILL — no cleanup handler runs.
 """
 
-# Fixtures come from archive_backends (tests/conftest.py is shared): imported, then redefined as parameters.
-# ruff: noqa: F811
-
 import os
 import signal
 import time
 
 import pytest
-from archive_backends import archive, settings, start_worker, study_of  # noqa: F401
+from archive_backends import start_worker, study_of
 from archive_worker import result_of
 from sqlalchemy import func, select
 

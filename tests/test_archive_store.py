@@ -1,14 +1,10 @@
 """The archive's API on SQLite and PostgreSQL: idempotency, run lifecycle, reaper, cancel, resume, lists."""
 
-# The fixtures come from archive_backends (tests/conftest.py is shared by every part of the suite), so
-# their names are imported and then redefined as test parameters:
-# ruff: noqa: F811
-
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
 import pytest
-from archive_backends import archive, settings, study_of  # noqa: F401
+from archive_backends import study_of
 from sqlalchemy import func, select
 
 from archive import Archive, NotFoundError, RunConflictError, RunKey, RunStatus, StudyStatus
