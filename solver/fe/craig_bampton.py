@@ -68,6 +68,8 @@ class CraigBamptonModel:
     frequencies_hz: np.ndarray  # fixed-interface modes, 0 for the unrestrained rigid motions
     rigid: np.ndarray  # bool, per fixed-interface mode
     rigid_motions: tuple[str, ...] = ()  # what each rigid mode is: "x", "y", "z", "rx", "ry", "rz" (about the cg)
+    translation_inertia: np.ndarray | None = None  # (n, 3) Tᵀ M 1_a: −a·column a is a uniform acceleration's load
+    rigid_coordinates: np.ndarray | None = None  # (n, 6) η of unit x, y, z translations and rotations about the cg
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -121,6 +123,7 @@ def reduce_at_slippers(
     order = np.concatenate([keep, elastic])
     psi = _constraint_modes(free_model, system, cons, b_cols, rigid_cd)
     basis_cd = np.hstack([psi, phi])
+    G = rigid_motions(free_model, system)
     M = _symmetric(basis_cd.T @ (system.M @ basis_cd))
     K = _symmetric(basis_cd.T @ (system.K @ basis_cd))
     if keep.size:
@@ -137,6 +140,8 @@ def reduce_at_slippers(
         frequencies_hz=fixed.frequencies_hz[order],
         rigid=fixed.rigid[order],
         rigid_motions=tuple(rigid_names),
+        translation_inertia=basis_cd.T @ (system.M @ G[:, :3]),
+        rigid_coordinates=_coordinates_of(system.basic(basis_cd), system.basic(G)),
         notes=notes + fixed.notes,
     )
 
@@ -284,6 +289,13 @@ def _aligned_rigid(model, system: AssembledSystem, rigid_cd: np.ndarray) -> tupl
             f"{len(chosen)} are rigid motions ({', '.join(names) or 'none'}): the others are mechanisms"
         )
     return np.column_stack(chosen), names
+
+
+def _coordinates_of(basis_basic: np.ndarray, motions_basic: np.ndarray) -> np.ndarray:
+    """η of each motion by least squares on the grids' translations (rotation components may be
+    held by automatic constraints, which a rigid rotation does not respect)."""
+    rows = (np.arange(basis_basic.shape[0]) % 6) < 3
+    return np.linalg.lstsq(basis_basic[rows], motions_basic[rows], rcond=None)[0]
 
 
 def _symmetric(A) -> np.ndarray:

@@ -1,0 +1,123 @@
+"""The linearized 3-D ride (``sledyne system``): every contact engaged, every gap closed.
+
+Then the equations are linear, M η̈ + (C + Σ c_c B_cᵀB_c) η̇ + (K + Σ k_c B_cᵀB_c) η = f, and their
+complex eigenvalues λ give each mode's natural frequency |λ|/2π and damping ratio −Re λ/|λ|. A mode
+is named by what it moves: its kinetic energy's share in each rigid motion about the cg (bounce z,
+sway y, roll, pitch, yaw) when rigid motion carries most of it; otherwise ``twist`` when most of its
+strain energy is in the constraint modes (the sled warped by its own slippers) and ``elastic`` when it
+is in the fixed-interface modes. A rail fixture every ``spacing`` excites the sled at v/spacing, so
+each mode has a critical speed v = f·spacing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from solver.ride.spatial.system import SpatialSystem
+
+DEFAULT_FIXTURE_SPACING = 52.0  # in: rail fixtures (tie-downs) every 52 in at Holloman-type tracks
+RIGID_KINDS = {"x": "surge", "y": "sway", "z": "bounce", "rx": "roll", "ry": "pitch", "rz": "yaw"}
+RIGID_NAMES = tuple(RIGID_KINDS)
+FREE = 1e-12  # ω² below this × the largest is a free (unsprung) rigid coordinate
+
+
+@dataclass(frozen=True)
+class LinearizedMode:
+    frequency_hz: float
+    damping_ratio: float | None  # None for a non-oscillatory (overdamped or free) root
+    kind: str
+    rigid_share: dict[str, float]  # kinetic-energy share in each rigid motion
+    critical_speed: float  # v = f·spacing, model length/s
+
+
+@dataclass(frozen=True)
+class LinearizedRide:
+    units: str
+    fixture_spacing: float
+    modes: tuple[LinearizedMode, ...]
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.array([m.frequency_hz for m in self.modes])
+
+    def as_dict(self) -> dict:
+        return {
+            "units": self.units,
+            "fixture_spacing": self.fixture_spacing,
+            "frequencies_hz": self.frequencies_hz.tolist(),
+            "modes": [asdict(m) for m in self.modes],
+        }
+
+
+def engaged_matrices(system: SpatialSystem) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) with every contact's damper and spring added: Σ c B_cᵀB_c, Σ k B_cᵀB_c."""
+    B = system.contact_matrix()
+    k = np.array([c.stiffness for c in system.contacts])
+    c = np.array([c.damping for c in system.contacts])
+    return system.damping + (B.T * c) @ B, system.stiffness + (B.T * k) @ B
+
+
+def linearize(system: SpatialSystem, fixture_spacing: float = DEFAULT_FIXTURE_SPACING) -> LinearizedRide:
+    """The linearized ride's modes, lowest first: free rigid coordinates (no slipper holds them, e.g.
+    sway without lateral slippers) at 0 Hz, then every oscillatory or overdamped root."""
+    C, K = engaged_matrices(system)
+    M = system.mass
+    n = system.n_dof
+    free = _free_shapes(K, M)
+    modes = [_mode(system, 0.0, None, shape, fixture_spacing) for shape in free.T]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam, vec = np.linalg.eig(A)
+    order = np.argsort(np.abs(lam))[2 * free.shape[1] :]  # a free coordinate is a double root at 0
+    tiny = 1e-12 * np.abs(lam).max()
+    for i in order:
+        root = lam[i]
+        if root.imag < -tiny:
+            continue  # the conjugate of a root already taken
+        omega = abs(root)
+        ratio = float(-root.real / omega) if root.imag > tiny else None
+        modes.append(_mode(system, omega / (2 * np.pi), ratio, _real_shape(vec[:n, i]), fixture_spacing))
+    return LinearizedRide(system.units, fixture_spacing, tuple(modes))
+
+
+def _free_shapes(K: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """M-orthonormal shapes with no stiffness at all, every contact engaged (columns)."""
+    lam, vec = sla.eigh(K, M)
+    return vec[:, np.abs(lam) <= FREE * np.abs(lam).max()]
+
+
+def _mode(system, frequency_hz, ratio, shape, spacing) -> LinearizedMode:
+    return LinearizedMode(
+        frequency_hz=float(frequency_hz),
+        damping_ratio=ratio,
+        kind=_kind(system, shape),
+        rigid_share=_rigid_shares(system, shape),
+        critical_speed=float(frequency_hz * spacing),
+    )
+
+
+def _real_shape(v: np.ndarray) -> np.ndarray:
+    """The mode's displacement, its phase turned so the largest component is real."""
+    j = int(np.argmax(np.abs(v)))
+    return np.real(v * np.exp(-1j * np.angle(v[j])))
+
+
+def _rigid_shares(system: SpatialSystem, shape: np.ndarray) -> dict[str, float]:
+    R, M = system.rigid_coordinates, system.mass
+    G = R.T @ M @ R
+    alpha = np.linalg.lstsq(G, R.T @ (M @ shape), rcond=None)[0]
+    total = float(shape @ M @ shape)
+    return {name: float(alpha[a] ** 2 * G[a, a] / total) for a, name in enumerate(RIGID_NAMES)}
+
+
+def _kind(system: SpatialSystem, shape: np.ndarray) -> str:
+    shares = _rigid_shares(system, shape)
+    if sum(shares.values()) > 0.5:
+        return RIGID_KINDS[max(shares, key=shares.get)]
+    nb = system.n_boundary
+    K = system.stiffness
+    boundary = float(shape[:nb] @ K[:nb, :nb] @ shape[:nb])
+    modal = float(shape[nb:] @ K[nb:, nb:] @ shape[nb:])
+    return "twist" if boundary > modal else "elastic"
