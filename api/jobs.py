@@ -18,9 +18,10 @@ from api.queries import JobState, job_state
 from api.schemas import Job, JobLinks, Progress
 from api.settings import API_PREFIX
 from archive.identity import parse_document
+from archive.queue import publish_reduce
 from archive.records import RunStatus, StudyRecord, StudyStatus
+from archive.reduce import RESULTS_TABLE, TABLES
 from archive.store import Archive
-from worker.studies import RESULTS_TABLE, TABLES
 
 _REDUCE_AGAIN_AFTER_S = 10.0  # a finished study still without tables this long gets its reduce step again
 _reduce_requested: dict[int, float] = {}
@@ -101,8 +102,6 @@ def _reduce_if_lost(celery, study: StudyRecord) -> None:
         if now - _reduce_requested.get(study.id, -1e9) < _REDUCE_AGAIN_AFTER_S:
             return
         _reduce_requested[study.id] = now
-    from worker.tasks import publish_reduce
-
     publish_reduce(celery, study)
 
 

@@ -18,10 +18,10 @@ from fastapi.routing import APIRoute
 
 from api import problems, tables
 from api.deps import _VerifiedKeys
+from api.queue import make_client
 from api.routes import health, jobs, models, results, runs, studies
 from api.settings import API_PREFIX, ApiSettings
 from archive.store import Archive
-from worker.celery_app import make_celery
 
 DESCRIPTION = """Rocket-sled ride dynamics as a service (a successor of SLEDYNE, Tischler 1980).
 
@@ -56,7 +56,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.archive = archive
-    app.state.celery = make_celery(settings)
+    app.state.celery = make_client(settings)
     app.state.verified_keys = _VerifiedKeys()
     problems.install(app)
     for module in (health, models, studies, jobs, results, runs):

@@ -2,7 +2,7 @@
 
 For a structural model (deck or native) the modes come from ``solver.fe.modal.solve_modes`` with the
 deck's own SPC and METHOD, like ``sledyne modes``; with ``slippers`` the sled is also restrained in
-translation at those grids, as for the ride (DESIGN §4). The result — frequencies, generalized masses
+translation at those grids, as for the ride (docs/design.md §4). The result — frequencies, generalized masses
 M_jj = φᵀMφ over all DOFs, vertical participation, mode kinds and the full-grid shapes (basic
 T1…R3 per grid, NASTRAN's MAX normalization) — is stored as an HDF5 artifact of the model, whose
 content hash is the ETag of every later answer. A modal model already is its modes: its
@@ -19,6 +19,7 @@ import numpy as np
 
 from api.problems import invalid_field
 from archive.identity import content_hash
+from archive.materialize import materialize_model
 from archive.records import ArtifactRecord, ModelRecord
 from archive.store import Archive
 
@@ -44,8 +45,6 @@ def _structural_model(path: str):
 
 
 def structural_model(archive: Archive, record: ModelRecord):
-    from worker.execute import materialize_model
-
     return _structural_model(str(materialize_model(archive, record.content_hash)))
 
 

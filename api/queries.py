@@ -12,9 +12,9 @@ from sqlalchemy.orm import Session
 
 from api.problems import Problem, conflict
 from archive.records import ModelRecord, RunStatus, StudyRecord
+from archive.references import MODEL_REF
 from archive.store import Archive, NotFoundError, study_record
 from archive.tables import Artifact, Case, Model, Run, Study, StudyRunLink
-from worker.execute import MODEL_REF
 
 
 @dataclass(frozen=True)

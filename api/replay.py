@@ -1,10 +1,8 @@
 """One realization of a study, ridden again on demand: its time histories and its inertial load cases.
 
-A study's chunks keep only peak arrays (thousands of rides × tens of thousands of steps of history
-would be most of the archive and almost never looked at). Any single realization can be re-ridden
-alone with bit-identical numbers (its rails come from the study's entropy and the realization's own
-spawn key; tests/test_study_*), so its history is made when first asked for, at the decimation asked
-for, and archived as an artifact of the run that holds it; later requests read the file.
+The re-ride is ``archive.replay``'s (bit-identical to the archived chunk); this module adds what
+the API makes of it. A history is made when first asked for, at the decimation asked for, and
+archived as an artifact of the run that holds it; later requests read the file.
 
 The inertial load cases (eq. 41: P_i = −m_i (z̈ + (x_i − x_cg) θ̈ + Σ φ_ij q̈_j) at each slipper's peak)
 and, with the FE model, their static response (displacements, Table 3's strain energy) come from the
@@ -15,45 +13,30 @@ from __future__ import annotations
 
 import json
 import threading
-from dataclasses import dataclass
 
 import numpy as np
 
 from api.problems import Problem, conflict, not_found
-from archive.records import ArtifactRecord, RunRecord, RunStatus
+from archive import replay
+from archive.materialize import ride_document
+from archive.records import ArtifactRecord, RunStatus
+from archive.replay import Realization
 from archive.store import Archive
 
 _LOCKS: dict[str, threading.Lock] = {}
 _GUARD = threading.Lock()
 
 
-@dataclass(frozen=True)
-class Realization:
-    study_id: int
-    case: int
-    realization: int
-    run: RunRecord
-    spawn: int  # the realization's SeedSequence spawn key (last entry)
-    ride: dict  # the case's ride document (model by archive reference)
-
-
 def locate(archive: Archive, study_id: int, case: int, realization: int) -> Realization:
     """The run that rode this realization (404 if the study has no such case or realization; 409 while
     the run has not succeeded: its numbers are not settled yet)."""
     archive.get_study(study_id)  # 404 for an unknown study
-    for member in archive.study_runs(study_id):
-        if member.case_index != case:
-            continue
-        chunk = json.loads(member.run.inputs["chunk"])
-        first, count = chunk["first_realization"], chunk["count"]
-        if first <= realization < first + count:
-            if member.run.status != RunStatus.SUCCEEDED:
-                raise conflict(
-                    "Not computed yet", f"run {member.run.id} of this realization is {member.run.status.value}"
-                )
-            ride = json.loads(member.run.inputs["ride"])
-            return Realization(study_id, case, realization, member.run, chunk["spawn_offset"] + realization, ride)
-    raise not_found(f"study {study_id} has no case {case} with realization {realization}")
+    where = replay.locate(archive, study_id, case, realization)
+    if where is None:
+        raise not_found(f"study {study_id} has no case {case} with realization {realization}")
+    if where.run.status != RunStatus.SUCCEEDED:
+        raise conflict("Not computed yet", f"run {where.run.id} of this realization is {where.run.status.value}")
+    return where
 
 
 def _lock(key: str) -> threading.Lock:
@@ -74,18 +57,13 @@ def _cached(archive: Archive, run_id: int, kind: str, compute) -> ArtifactRecord
 
 def _ride(archive: Archive, where: Realization, every: int):
     """Prepare and ride the realization alone (409 if it diverges)."""
-    from solver.ride.driver import ride
     from solver.ride.errors import RideDivergenceError
-    from solver.ride.spec import RideSpec, prepare
-    from worker.execute import ride_document
 
-    doc = ride_document(archive, {"ride": where.ride})
-    doc.update(realizations=1, seed=int(where.run.seed_entropy))
-    prep = prepare(RideSpec.model_validate(doc), ".", first_realization=where.spawn)
     try:
-        return prep, ride(prep.system, prep.profile, history_every=every, **prep.ride_kwargs())
+        ridden = replay.replay(ride_document(archive, where.ride), where.entropy, where.spawn, history_every=every)
     except RideDivergenceError as exc:
         raise conflict("The ride diverged", str(exc), time=exc.time) from None
+    return ridden.prepared, ridden.result
 
 
 def default_every(where: Realization) -> int:

@@ -1,4 +1,4 @@
-"""The service's settings: the archive's and the queue's (``worker.celery_app.QueueSettings``) plus
+"""The service's settings: the archive's and the queue's (``archive.settings.QueueSettings``) plus
 the API's own, all environment variables with defaults, so the API, the workers and the viewer that
 read the same ``SLEDYNE_*`` variables share one archive and one broker.
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from worker.celery_app import QueueSettings
+from archive.settings import QueueSettings
 
 API_PREFIX = "/api/v1"
 

@@ -11,15 +11,12 @@ of a few axes can multiply to millions of cases).
 from __future__ import annotations
 
 import math
-import re
 
 from api.problems import FieldError, invalid, invalid_field
 from api.settings import ApiSettings
+from archive.references import MODEL_FIELDS, MODEL_REF, MODEL_REF_PATTERN, referenced_hash
 from archive.store import Archive, NotFoundError
 from solver.study.spec import StudySpec
-from worker.execute import MODEL_REF
-
-_ARCHIVE_REF = re.compile(rf"^{MODEL_REF}[0-9a-f]{{64}}$")
 
 
 def check_size(spec: StudySpec, settings: ApiSettings) -> None:
@@ -46,7 +43,7 @@ def check_references(archive: Archive, case_documents: list[dict], axis_of: dict
     errors: list[FieldError] = []
     known: dict[str, str | None] = {}
     for index, doc in enumerate(case_documents):
-        for name in ("model", "modal_model"):
+        for name in MODEL_FIELDS:
             value = doc.get(name)
             if not isinstance(value, str):
                 continue
@@ -74,15 +71,15 @@ def check_references(archive: Archive, case_documents: list[dict], axis_of: dict
 
 
 def _reference_problem(archive: Archive, value: str, name: str) -> str | None:
-    if not _ARCHIVE_REF.match(value):
+    if not MODEL_REF_PATTERN.match(value):
         return (
             f"{value!r} is not an archived model; upload the model (POST /api/v1/models) and name it "
             f"as {MODEL_REF}<its sha256>"
         )
     try:
-        record = archive.get_model(value[len(MODEL_REF) :])
+        record = archive.get_model(referenced_hash(value))
     except NotFoundError:
-        return f"no uploaded model {value[len(MODEL_REF) :]}"
+        return f"no uploaded model {referenced_hash(value)}"
     from api.documents import model_kind
     from archive.identity import parse_document
 

@@ -1,9 +1,13 @@
 """The task body: execute one archived run (a chunk of realizations of one study case).
 
-A run's inputs (stored verbatim in the archive, and its identity) are three JSON documents:
+A run's inputs (stored verbatim in the archive, and its identity) are two JSON documents:
 ``ride`` — the case's ride spec with the model named by content hash (``archive:<hash>``), so a
 worker on any machine reads the model from the shared archive, not from a path; ``chunk`` — the
-case index, first realization, count and spawn offset; and the seed (entropy) on the run itself.
+case index, first realization, count and spawn offset; the seed (entropy) is on the run itself.
+
+It needs the archive and the solver and nothing of a queue, which is why it lives here: the Celery
+tasks (``worker.tasks``), the CLI's worker processes (``sledyne study``) and the viewer's
+background runner (``sledyne view --data``) all call the same ``work`` loop.
 
 While the solver computes, a heartbeat thread tells the archive every ``heartbeat_s`` that this
 worker is alive (the ride kernel releases the GIL, so the thread runs beside it). That keeps a long
@@ -15,42 +19,18 @@ from __future__ import annotations
 import os
 import socket
 import threading
+import time
 import traceback
-from pathlib import Path
 
+from archive.inputs import run_inputs
+from archive.materialize import ride_document
 from archive.store import Archive
 from solver.study.ensemble import ARRAYS, run_chunk
 from solver.study.spec import Chunk
 
-MODEL_REF = "archive:"
-SUFFIX = {"bdf": ".bdf", "yaml": ".yaml", "json": ".json"}
-
 
 def worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
-
-
-def materialize_model(archive: Archive, content_hash: str) -> Path:
-    """The model document as a local file (written once per content hash, atomically)."""
-    record = archive.get_model(content_hash)
-    cache = Path(archive.settings.data_dir) / "models"
-    cache.mkdir(parents=True, exist_ok=True)
-    path = cache / f"{content_hash}{SUFFIX.get(record.format, '.bdf')}"
-    if not path.exists():
-        temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        temp.write_text(record.document)
-        os.replace(temp, path)
-    return path
-
-
-def ride_document(archive: Archive, inputs: dict) -> dict:
-    """The run's ride spec with its archived model (``model`` or ``modal_model``) as a local file."""
-    doc = dict(inputs["ride"])
-    for name in ("model", "modal_model"):
-        value = doc.get(name)
-        if isinstance(value, str) and value.startswith(MODEL_REF):
-            doc[name] = str(materialize_model(archive, value[len(MODEL_REF) :]))
-    return doc
 
 
 class Heartbeat:
@@ -85,14 +65,12 @@ def execute(
     archive: Archive, run_id: int, worker: str, *, threads: int | None = None, heartbeat_s: float = 5.0
 ) -> bool:
     """Run a claimed run to completion (or failure). True if it succeeded."""
-    import json
-
     run = archive.get_run(run_id)
     try:
-        inputs = {name: json.loads(text) for name, text in run.inputs.items()}
+        inputs = run_inputs(run.inputs)
         chunk = Chunk(**inputs["chunk"])
         with Heartbeat(archive, run_id, worker, heartbeat_s) as beat:
-            result = run_chunk(ride_document(archive, inputs), chunk, int(run.seed_entropy), threads=threads)
+            result = run_chunk(ride_document(archive, inputs["ride"]), chunk, int(run.seed_entropy), threads=threads)
         if not beat.alive or not archive.heartbeat(run_id, worker):
             return False  # canceled (or taken over) while we computed: our result is not wanted
         archive.complete_run(
@@ -124,8 +102,6 @@ def work(
 ) -> int:
     """Claim and execute queued runs until none is left (or the ``time.monotonic()`` deadline
     ``until`` has passed); returns how many this worker completed."""
-    import time
-
     worker = worker or worker_name()
     done = 0
     while until is None or time.monotonic() < until:

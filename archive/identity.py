@@ -5,16 +5,19 @@ Python's shortest round-trip form, no NaN), so re-running the same case finds th
 making a new one, and the hash doubles as the idempotency key of the task that computes it. Documents
 (models, specs) are stored verbatim, as the user wrote them, but hashed by content: for JSON and YAML the
 parsed document in canonical JSON (whitespace, key order and comments do not change the identity), for
-any other format (a NASTRAN deck) the UTF-8 bytes of the text.
+any other format (a NASTRAN deck) the UTF-8 bytes of the text. ``json_safe`` makes results JSON
+(numpy unwrapped, NaN as null), the one rule the archive's rows and the API's answers share.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 import yaml
 
 STRUCTURED_FORMATS = ("json", "yaml")
@@ -65,3 +68,26 @@ def document_hash(text: str, format: str) -> str:
     if format in STRUCTURED_FORMATS:
         return content_hash(parse_document(text, format))
     return sha256_hex(text.encode("utf-8"))
+
+
+def json_safe(value: Any, where: str = "value", *, nonfinite_as_null: bool = True) -> Any:
+    """Plain JSON values, numpy scalars and arrays unwrapped. NaN and ±inf are written as None in
+    results (a diverged run's peak), refused in inputs (``nonfinite_as_null=False``)."""
+    kw = {"nonfinite_as_null": nonfinite_as_null}
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v, f"{where}.{k}", **kw) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist(), where, **kw)
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        if math.isfinite(value):
+            return value
+        if nonfinite_as_null:
+            return None
+        raise ValueError(f"{where}: {value} is not a JSON number")
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    raise TypeError(f"{where}: {type(value).__name__} is not a JSON value")

@@ -41,7 +41,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from worker.studies import reduce
+    from archive.reduce import reduce
 
     archive, study_id = resolve_study(args.study, args.out)
     try:
@@ -92,9 +92,10 @@ def _write_hdf5(results, target: Path) -> None:
 
 def _write_force_decks(archive, results, target: Path, n_realizations: int) -> list[Path]:
     """One bulk-data file per case: FORCE sets for every slipper peak of its first realizations."""
+    from archive.inputs import run_input
+    from archive.materialize import ride_document
     from solver.ride.inertial import InertialCase, inertial_loads, write_load_cases
     from solver.ride.spec import RideSpec, prepare
-    from worker.execute import ride_document
 
     files = []
     for member in archive.study_runs(results.study.id):
@@ -103,7 +104,7 @@ def _write_force_decks(archive, results, target: Path, n_realizations: int) -> l
         case = results.cases[member.case_index]
         if not case.arrays:
             continue
-        doc = ride_document(archive, {"ride": json.loads(member.run.inputs["ride"])})
+        doc = ride_document(archive, run_input(member.run.inputs, "ride"))
         prep = prepare(RideSpec.model_validate(dict(doc, seed=results.entropy)))
         loads = {}
         for r in range(min(n_realizations, len(case.arrays["status"]))):

@@ -59,7 +59,7 @@ def load_study_spec(path: Path):
 
 
 def _worker_main(data_dir: str, study_id: int, threads: int | None) -> None:
-    from worker.execute import work
+    from archive.execute import work
 
     archive = open_archive(data_dir)
     try:
@@ -119,9 +119,8 @@ def _progress(
 
 
 def run(args) -> int:
-    import json
-
-    from worker.studies import StudyInputError, submit
+    from archive.inputs import run_input
+    from archive.submission import StudyInputError, submit
 
     spec_path = Path(args.spec)
     spec, text = load_study_spec(spec_path)
@@ -132,13 +131,13 @@ def run(args) -> int:
         except (StudyInputError, ValueError) as exc:
             raise UserError(str(exc)) from None
         _requeue_dead_local_runs(archive, study.id)
-        sizes = {m.run.id: json.loads(m.run.inputs["chunk"])["count"] for m in archive.study_runs(study.id)}
+        sizes = {m.run.id: run_input(m.run.inputs, "chunk")["count"] for m in archive.study_runs(study.id)}
         total = plan.n_rides
         workers = (os.cpu_count() or 1) if args.workers is None else args.workers
         workers = min(workers, len(plan.chunks)) if workers else 0
         t0 = time.perf_counter()
         if workers == 0:
-            from worker.execute import work
+            from archive.execute import work
 
             work(archive, study_id=study.id)
         else:
@@ -164,8 +163,8 @@ def run(args) -> int:
 def report(
     archive, study_id: int, *, as_json: bool, elapsed: float | None = None, rides_run=None, failed_runs=0
 ) -> int:
+    from archive.reduce import reduce
     from solver.study.tables import CaseData, summary_tables, tables_document
-    from worker.studies import reduce
 
     results, parquet = reduce(archive, study_id)
     cases = [CaseData(c.index, c.parameters, c.arrays) for c in results.cases]

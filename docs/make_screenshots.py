@@ -27,11 +27,12 @@ ENSEMBLE_REALIZATIONS = 200
 
 
 def build_archive(data_dir: Path) -> None:
+    from archive.execute import work
+    from archive.reduce import reduce
     from archive.settings import ArchiveSettings
     from archive.store import Archive
+    from archive.submission import submit
     from solver.study.spec import StudySpec
-    from worker.execute import work
-    from worker.studies import reduce, submit
 
     archive = Archive.open(ArchiveSettings(data_dir=data_dir))
     try:

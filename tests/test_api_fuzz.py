@@ -13,8 +13,8 @@ from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import content_type_conformance, status_code_conformance
 from service_fixtures import api_client, http_study, upload_deck
 
-from worker.execute import work
-from worker.studies import reduce
+from archive.execute import work
+from archive.reduce import reduce
 
 _STATE: dict = {}
 

@@ -11,9 +11,9 @@ import pytest
 import yaml
 from service_fixtures import api_client, http_study, upload_deck
 
-from worker.execute import work
-from worker.studies import collect, reduce
-from worker.tasks import WORK_ON_STUDY
+from archive.execute import work
+from archive.queue import WORK_ON_STUDY
+from archive.reduce import collect, reduce
 
 
 @pytest.fixture

@@ -10,12 +10,13 @@ import pytest
 import yaml
 from study_fixtures import small_study
 
+from archive.execute import execute, work, worker_name
 from archive.records import RunStatus
+from archive.reduce import collect, reduce
 from archive.settings import ArchiveSettings
 from archive.store import Archive
+from archive.submission import submit
 from solver.study.spec import StudySpec
-from worker.execute import execute, work, worker_name
-from worker.studies import collect, reduce, submit
 
 
 @pytest.fixture

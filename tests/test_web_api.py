@@ -9,13 +9,13 @@ import pytest
 from service_fixtures import DECK, api_client
 from web_support import SLIPPERS
 
-from web.backend import BackendError
+from archive.execute import work
+from archive.reduce import reduce
+from web.backend.base import BackendError
 from web.backend.http import ApiBackend
 from web.backend.local import LocalBackend
 from web.panels.submit import build_spec
 from web.replay import replay
-from worker.execute import work
-from worker.studies import reduce
 
 
 def small_form_spec(**kw) -> dict:
@@ -97,8 +97,8 @@ def test_a_study_run_by_the_cli_gives_its_model_slippers_over_http(api):
     from service_fixtures import SLIPPER_GRIDS
     from study_fixtures import small_study
 
+    from archive.submission import submit
     from solver.study.spec import StudySpec
-    from worker.studies import submit
 
     client, key, _, _ = api
     doc = small_study(realizations=1, chunk=1)

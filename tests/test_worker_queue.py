@@ -146,9 +146,9 @@ def test_thesis_study_over_http_equals_the_cli(stack, tmp_path):
 
 
 def test_a_worker_killed_mid_study_loses_nothing(stack, tmp_path):
+    from archive.execute import work
     from archive.records import RunStatus
-    from worker.execute import work
-    from worker.studies import collect
+    from archive.reduce import collect
 
     marker = tmp_path / "paused"
     # The first worker stops inside complete_run, its result's arrays written but not committed.
@@ -172,8 +172,8 @@ def test_a_worker_killed_mid_study_loses_nothing(stack, tmp_path):
         assert len(archive.list_artifacts(run_id=redone.id, kind="run-arrays").items) == 1
         disturbed = collect(archive, job["id"])
     fresh = archive_of(tmp_path / "fresh")
+    from archive.submission import submit
     from solver.study.spec import StudySpec
-    from worker.studies import submit
 
     doc = http_study(ref)
     doc["base"]["model"] = str(DECK)

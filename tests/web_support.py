@@ -29,11 +29,12 @@ def thesis_spec(duration: float = 0.1) -> dict:
 
 def run_study(data_dir: Path, doc: dict) -> int:
     """Submit, work off and reduce a study in ``data_dir`` (the workers' own task body); its id."""
+    from archive.execute import work
+    from archive.reduce import reduce
     from archive.settings import ArchiveSettings
     from archive.store import Archive
+    from archive.submission import submit
     from solver.study.spec import StudySpec
-    from worker.execute import work
-    from worker.studies import reduce, submit
 
     archive = Archive.open(ArchiveSettings(data_dir=data_dir))
     try:
@@ -58,11 +59,12 @@ def session_on_server(backend):
     """A viewer session built on a ``ViserServer`` (same ``scene``/``gui`` as a client, no browser)."""
     import viser
 
+    from web.app import TABS
     from web.session import Session
 
     skip_client_build()
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = Session(server, backend)
+    session = Session(server, backend, TABS)
     downloads: dict[str, bytes] = {}
     session.download = lambda name, content: downloads.__setitem__(name, content)
     session.downloads = downloads

@@ -4,7 +4,9 @@ A study archives peaks, not histories (thousands of rides × 48 000 steps would 
 archive for curves nobody reads). The viewer re-rides the one realization an engineer picks: the
 case's ride spec from its run inputs, the study's entropy, the realization's spawn key — which
 reproduces the archived ride bit for bit (the test suite checks the peak force against the
-archive). The inertial load cases of eq. (41) at each slipper's peak follow on demand.
+archive). The ride itself is ``archive.replay``'s, the one the API's histories come from; this
+module keeps the viewer's last few replays and makes the inertial load cases of eq. (41) at each
+slipper's peak on demand.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from functools import cached_property
 
 import numpy as np
 
-from web.backend import RideInputs
+from archive.replay import replay as ride_again
+from web.backend.base import RideInputs
 
 HISTORY_EVERY = 10  # steps between samples: one per profile station (SLEDYNE's own print interval)
 
@@ -64,13 +67,10 @@ def replay(inputs: RideInputs) -> Replay:
         hit = _cache.get(key)
     if hit is not None:
         return hit
-    from solver.ride.driver import ride
-    from solver.ride.spec import prepare
-
-    document = dict(inputs.document, realizations=1, seed=inputs.entropy)
-    prepared = prepare(document, inputs.base_dir, first_realization=inputs.spawn_key)
-    result = ride(prepared.system, prepared.profile, history_every=HISTORY_EVERY, **prepared.ride_kwargs())
-    out = Replay(inputs, prepared, result)
+    ridden = ride_again(
+        inputs.document, inputs.entropy, inputs.spawn_key, history_every=HISTORY_EVERY, base_dir=inputs.base_dir
+    )
+    out = Replay(inputs, ridden.prepared, ridden.result)
     with _lock:
         if len(_cache) >= 8:
             _cache.pop(next(iter(_cache)))

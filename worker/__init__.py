@@ -1,7 +1,9 @@
-"""Workers: the code that turns queued runs into results.
+"""Workers: the Celery side of the service, turning queued studies into results.
 
-``execute`` holds the task body — claim a run, load its inputs from the archive, call the
-solver, write the result — with no queue imports, so the embedded CLI runner (worker processes
-on this machine) and the Celery workers (many machines, through Redis) run the same code.
-``studies`` plans a study into the archive and reduces its finished runs to tables.
+``celery_app`` builds the workers' Celery app from the archive's queue settings and configuration
+(``archive.settings``, ``archive.queue``); ``tasks`` holds the tasks (work on a study, reduce it)
+and the recovery of lost work. The task body itself (``archive.execute``), study submission and
+the reduce step are the archive's, shared with the CLI runner and the viewer.
+
+Imports: solver, archive, this package and celery; nothing imports it but the CLI.
 """

@@ -4,7 +4,7 @@ The database is the queue of record; Celery messages only wake workers up. A stu
 a few ``sledyne.work_on_study`` messages (up to ``study_parallelism``), each of which claims the
 study's queued runs one by one from the archive (``claim_next``: a conditional update, so no run is
 ever worked twice at once) and executes them with the same task body the CLI runs
-(``worker.execute``). One message therefore carries as many chunks as it can do within its time
+(``archive.execute``). One message therefore carries as many chunks as it can do within its time
 budget, so the queue's per-message cost is paid once per budget, not once per chunk (a thesis ride
 takes tens of milliseconds, about what one message round trip and its bookkeeping cost). When a
 budget runs out with work left, the task publishes its successor and returns, which keeps every task
@@ -14,7 +14,8 @@ The task that sees its study finish publishes ``sledyne.reduce_study`` (per-real
 statistics, the printed tables). Task ids are uuid5 of the study's content hash and the message's
 place (slot and generation, or the reduce step), so a message published twice is recognisably the
 same task, and executing it twice does no harm: claiming is conditional, results are
-content-addressed, a succeeded run is never overwritten.
+content-addressed, a succeeded run is never overwritten. Task names, ids and publishing are
+``archive.queue``'s, shared with the API that submits.
 
 Recovery (``recover``, run every ``recovery_interval_s`` by one worker of the cluster at a time):
 
@@ -32,66 +33,32 @@ import logging
 import os
 import threading
 import time
-import uuid
 from dataclasses import dataclass
 
 from celery import signals
 
-from archive.records import StudyRecord, StudyStatus
+from archive.execute import work, worker_name
+from archive.queue import (
+    FINISHED,
+    LIVE,
+    REDUCE_STUDY,
+    WORK_ON_STUDY,
+    publish,
+    publish_reduce,
+    publish_work,
+    queue_length,
+    settings_of,
+    task_id,
+)
+from archive.records import StudyRecord
+from archive.reduce import reduce
+from archive.settings import QueueSettings
 from archive.store import Archive, NotFoundError
-from worker.celery_app import QueueSettings, app
-from worker.execute import work, worker_name
+from worker.celery_app import app
 
 log = logging.getLogger(__name__)
 
-WORK_ON_STUDY = "sledyne.work_on_study"
-REDUCE_STUDY = "sledyne.reduce_study"
 RECOVERY_LOCK = "sledyne:recovery-lock"
-# uuid5 namespace of every task id (a fixed, arbitrary UUID: ids are stable across versions and hosts).
-TASK_NAMESPACE = uuid.UUID("5a1e0d1e-5eed-4c0a-9b3e-1980ad1f7a5c")
-_LIVE = (StudyStatus.QUEUED, StudyStatus.RUNNING)
-_FINISHED = (StudyStatus.SUCCEEDED, StudyStatus.FAILED)
-
-
-def task_id(*parts) -> str:
-    return str(uuid.uuid5(TASK_NAMESPACE, ":".join(str(p) for p in parts)))
-
-
-def settings_of(celery) -> QueueSettings:
-    return getattr(celery.conf, "sledyne", None) or QueueSettings()
-
-
-# --- publishing ----------------------------------------------------------------------------------
-
-
-def publish(celery, name: str, args: tuple, tid: str) -> bool:
-    """Send one message; False when the broker cannot be reached (the database keeps the work, and
-    the recovery pass publishes it again later)."""
-    try:
-        celery.send_task(name, args=args, task_id=tid, queue=settings_of(celery).queue)
-        return True
-    except Exception as exc:  # kombu's OperationalError and friends: the broker is down
-        log.warning("could not publish %s %s: %s", name, args, exc)
-        return False
-
-
-def dispatch_study(celery, archive: Archive, study: StudyRecord, *, why: str = "submit") -> int:
-    """Publish work messages for a study's queued runs (or its reduce step if it is already finished,
-    e.g. every run was a cache hit); returns how many messages went out."""
-    if study.status in _FINISHED:
-        return int(publish_reduce(celery, study))
-    if study.status not in _LIVE:
-        return 0
-    queued = archive.study_progress(study.id)["queued"]
-    slots = min(queued, settings_of(celery).study_parallelism)
-    return sum(
-        publish(celery, WORK_ON_STUDY, (study.id, slot, 0), task_id(study.content_hash, why, slot, 0))
-        for slot in range(slots)
-    )
-
-
-def publish_reduce(celery, study: StudyRecord) -> bool:
-    return publish(celery, REDUCE_STUDY, (study.id,), task_id(study.content_hash, "reduce"))
 
 
 # --- the tasks ------------------------------------------------------------------------------------
@@ -117,7 +84,7 @@ def work_on_study(self, study_id: int, slot: int = 0, generation: int = 0) -> in
     except NotFoundError:
         return 0
     done = 0
-    if study.status in _LIVE:
+    if study.status in LIVE:
         deadline = time.monotonic() + settings.task_budget_s
         done = work(
             archive,
@@ -136,22 +103,20 @@ def work_on_study(self, study_id: int, slot: int = 0, generation: int = 0) -> in
                 task_id(study.content_hash, "continue", slot, generation + 1),
             )
         study = archive.get_study(study_id)
-    if study.status in _FINISHED:
+    if study.status in FINISHED:
         publish_reduce(self.app, study)
     return done
 
 
 @app.task(name=REDUCE_STUDY, bind=True)
 def reduce_study(self, study_id: int) -> bool:
-    """The study's reduce step (worker.studies.reduce): tables, statistics, per-realization Parquet."""
-    from worker.studies import reduce
-
+    """The study's reduce step (archive.reduce): tables, statistics, per-realization Parquet."""
     archive = process_archive(settings_of(self.app))
     try:
         study = archive.get_study(study_id)
     except NotFoundError:
         return False
-    if study.status not in _FINISHED:
+    if study.status not in FINISHED:
         return False
     reduce(archive, study_id)
     return True
@@ -167,21 +132,9 @@ class Recovery:
     redispatched: tuple[int, ...]  # studies that got fresh messages
 
 
-def queue_length(settings: QueueSettings) -> int | None:
-    """Messages waiting in the broker's queue (kombu keeps a Redis list named after the queue); None
-    when Redis cannot be reached."""
-    import redis
-
-    try:
-        client = redis.Redis.from_url(settings.broker_url, socket_timeout=2, socket_connect_timeout=2)
-        return int(client.llen(settings.queue))
-    except redis.RedisError:
-        return None
-
-
 def live_studies(archive: Archive) -> list[StudyRecord]:
     out = []
-    for status in _LIVE:
+    for status in LIVE:
         cursor = None
         while True:
             page = archive.list_studies(status=status, cursor=cursor, limit=500)
@@ -202,16 +155,15 @@ def recover(celery, archive: Archive) -> Recovery:
     redispatched = []
     for before in live:
         study = archive.get_study(before.id)
-        if study.status in _FINISHED:  # closed by a run failed for good: it still gets its reduce step
+        if study.status in FINISHED:  # closed by a run failed for good: it still gets its reduce step
             publish_reduce(celery, study)
             continue
         progress = archive.study_progress(study.id)
-        queued = progress["queued"] if study.status in _LIVE else 0
+        queued = progress["queued"] if study.status in LIVE else 0
         # Its messages are lost when runs were reaped (the dead worker's message may not come back
         # before the visibility timeout), or when nothing works on it and nothing waits in the queue.
         if queued and (reaped.requeued or (progress["running"] == 0 and waiting == 0)):
-            for slot in range(min(queued, settings.study_parallelism)):
-                publish(celery, WORK_ON_STUDY, (study.id, slot, 0), task_id(study.content_hash, "recover", stamp, slot))
+            publish_work(celery, study, queued, lambda slot: ("recover", stamp, slot))
             redispatched.append(study.id)
     return Recovery(reaped.requeued, reaped.failed, tuple(redispatched))
 

@@ -9,7 +9,7 @@ from sqlalchemy import text
 
 from api.deps import ArchiveDep, SettingsDep
 from api.schemas import Health
-from worker.tasks import queue_length
+from archive.queue import queue_length
 
 router = APIRouter(tags=["health"])
 

@@ -27,9 +27,9 @@ from api.schemas import ModelLinks, Page, SledModel
 from api.settings import API_PREFIX
 from archive.identity import document_hash
 from archive.records import ModelRecord
+from archive.references import model_ref
 from archive.store import Archive, NotFoundError
 from solver.fe.io import model_format
-from worker.execute import MODEL_REF
 
 router = APIRouter(prefix="/models", tags=["models"])
 
@@ -90,7 +90,7 @@ def as_resource(record: ModelRecord) -> SledModel:
     return SledModel(
         id=record.id,
         content_hash=record.content_hash,
-        ref=MODEL_REF + record.content_hash,
+        ref=model_ref(record.content_hash),
         kind=kind_of(record),
         format=record.format,
         title=record.title,

@@ -22,8 +22,8 @@ from api.deps import ArchiveDep, Reader, ResourceId, SettingsDep
 from api.negotiation import choose, immutable, json_bytes
 from api.problems import Problem, conflict, invalid_field, responses
 from api.routes.studies import RETRY_AFTER_S, get_record
+from archive.reduce import RESULTS_TABLE, stored_tables
 from archive.store import Archive
-from worker.studies import RESULTS_TABLE, stored_tables
 
 router = APIRouter(prefix="/studies/{study_id}", tags=["results"])
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 from fastapi import APIRouter, Request
 
 from api.deps import ArchiveDep, Reader, ResourceId
@@ -11,6 +9,7 @@ from api.negotiation import immutable
 from api.problems import conflict, not_found, responses
 from api.routes.studies import as_run
 from api.schemas import RunDetail
+from archive.inputs import readable_inputs
 from archive.records import RunRecord
 from archive.store import Archive, NotFoundError
 
@@ -29,12 +28,7 @@ def get_run(_: Reader, archive: ArchiveDep, run_id: ResourceId) -> RunDetail:
     """A run with its inputs verbatim (its identity), seed, summary and provenance (software versions,
     host, worker, attempt, timing)."""
     run = get_record(archive, run_id)
-    inputs = {}
-    for name, text in run.inputs.items():
-        try:
-            inputs[name] = json.loads(text)
-        except json.JSONDecodeError:
-            inputs[name] = text
+    inputs = readable_inputs(run.inputs)
     return RunDetail(**as_run(run).model_dump(), inputs=inputs, summary=run.summary, provenance=run.provenance)
 
 

@@ -3,7 +3,7 @@
 A submission is validated in full before anything is stored: the spec against ``StudySpec`` (422
 naming each offending field by its path), its size, every expanded case, and what it names (archived
 models only, see ``api.spec_checks``). The study is then planned into the archive by the same
-``worker.studies.submit`` the CLI uses, and its work is published to the queue *after* the database
+``archive.submission.submit`` the CLI uses, and its work is published to the queue *after* the database
 commit (so a worker never gets a message for a study it cannot find). The same spec content, or a
 repeated ``Idempotency-Key``, returns the existing study: one study per spec.
 """
@@ -32,11 +32,12 @@ from api.settings import API_PREFIX
 from api.spec_checks import axis_fields, check_references, check_size
 from archive.identity import document_hash
 from archive.identity import parse_document as parse_stored
+from archive.inputs import run_input
+from archive.queue import dispatch_study
 from archive.records import RunRecord, StudyRecord, StudyStatus
 from archive.store import Archive, NotFoundError
+from archive.submission import StudyInputError, submit
 from solver.study.spec import StudySpec, plan
-from worker.studies import StudyInputError, submit
-from worker.tasks import dispatch_study
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 
@@ -214,7 +215,7 @@ def list_cases(
 
 
 def as_run(run: RunRecord, position: tuple[int, int] | None = None) -> Run:
-    chunk = json.loads(run.inputs.get("chunk", "{}")) if run.inputs else {}
+    chunk = run_input(run.inputs, "chunk") or {}
     return Run(
         id=run.id,
         content_hash=run.content_hash,

@@ -1,0 +1,38 @@
+"""Archived models as local files: what a solver that reads files needs of an ``archive:<hash>`` name.
+
+The readers go by file name (``solver.fe.io``), so a model document is written once per content
+hash under ``<data dir>/models`` with its format's suffix (atomically: workers on one machine share
+the cache), and a ride document's model names are swapped for those paths (``ride_document``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from archive.references import MODEL_FIELDS, is_model_ref, referenced_hash
+from archive.store import Archive
+from solver.fe.io import FORMAT_SUFFIX
+
+
+def materialize_model(archive: Archive, content_hash: str) -> Path:
+    """The model document as a local file (written once per content hash, atomically)."""
+    record = archive.get_model(content_hash)
+    cache = Path(archive.settings.data_dir) / "models"
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"{content_hash}{FORMAT_SUFFIX.get(record.format, '.bdf')}"
+    if not path.exists():
+        temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        temp.write_text(record.document)
+        os.replace(temp, path)
+    return path
+
+
+def ride_document(archive: Archive, ride: dict) -> dict:
+    """A ride spec document with its archived models (``model``, ``modal_model``) as local files."""
+    doc = dict(ride)
+    for name in MODEL_FIELDS:
+        value = doc.get(name)
+        if is_model_ref(value):
+            doc[name] = str(materialize_model(archive, referenced_hash(value)))
+    return doc

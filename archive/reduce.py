@@ -1,0 +1,168 @@
+"""A study's reduce step: its finished runs collected per case and turned into tables.
+
+``collect`` concatenates every succeeded chunk of a case in realization order; ``reduce`` writes
+the per-realization Parquet table (``study-results``) and stores the summary tables (statistics,
+Tables 2 and 3, the printed text) as the study's ``study-tables`` artifact. Everything is
+content-addressed, so reducing the same runs again gives the same files. The Celery reduce task,
+the CLI and the viewer's local runner reduce here; the API reads what it stored.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from archive.identity import canonical_json, json_safe, parse_document
+from archive.records import RunStatus, StudyRecord
+from archive.store import Archive
+from solver.study.spec import StudySpec
+
+RESULTS_TABLE = "study-results"  # artifact kind of the per-realization Parquet table
+TABLES = "study-tables"  # artifact kind of the summary tables (JSON document and printed text)
+
+
+@dataclass
+class CaseResults:
+    index: int
+    parameters: dict
+    arrays: dict[str, np.ndarray]  # per realization, realizations in order
+    realizations_done: int
+    failed_runs: list[dict] = field(default_factory=list)
+
+
+@dataclass
+class StudyResults:
+    study: StudyRecord
+    spec: StudySpec
+    cases: list[CaseResults]
+    slippers: list[str]
+    dof_names: list[str]
+    units: str
+    entropy: int
+
+
+def load_spec(study: StudyRecord) -> StudySpec:
+    return StudySpec.model_validate(parse_document(study.spec, study.spec_format))
+
+
+def collect(archive: Archive, study_id: int) -> StudyResults:
+    """Every finished chunk of the study, concatenated per case in realization order."""
+    study = archive.get_study(study_id)
+    spec = load_spec(study)
+    cases = {c.index: CaseResults(c.index, dict(c.parameters), {}, 0) for c in archive.list_cases(study_id)}
+    pieces: dict[int, list] = {i: [] for i in cases}
+    meta = None
+    entropy = None
+    for member in archive.study_runs(study_id):
+        run = member.run
+        entropy = run.seed_entropy if entropy is None else entropy
+        if run.status == RunStatus.SUCCEEDED and run.arrays_hash:
+            pieces[member.case_index].append((member.realization, archive.arrays.get(run.arrays_hash)))
+            meta = meta or run.summary
+        elif run.status == RunStatus.FAILED:
+            cases[member.case_index].failed_runs.append({"realization": member.realization, "error": run.error})
+    for index, parts in pieces.items():
+        parts.sort(key=lambda p: p[0])
+        if parts:
+            names = parts[0][1].keys()
+            cases[index].arrays = {n: np.concatenate([p[1][n] for p in parts]) for n in names}
+            cases[index].realizations_done = len(cases[index].arrays["status"])
+    meta = meta or {"slippers": [], "dof_names": [], "units": "in-lbf-s"}
+    return StudyResults(
+        study, spec, [cases[i] for i in sorted(cases)], meta["slippers"], meta["dof_names"], meta["units"], entropy
+    )
+
+
+def results_table(results: StudyResults):
+    """One row per (case, realization): the axis values and every per-realization quantity."""
+    import pyarrow as pa
+
+    columns: dict[str, list] = {"case": [], "realization": [], "spawn_key": [], "status": []}
+    axis_names = sorted({k for c in results.cases for k in c.parameters})
+    for name in axis_names:
+        columns[f"param.{name}"] = []
+    quantity_columns: dict[str, list] = {}
+    for case in results.cases:
+        a = case.arrays
+        if not a:
+            continue
+        n = len(a["status"])
+        columns["case"] += [case.index] * n
+        columns["realization"] += a["realization"].tolist()
+        columns["spawn_key"] += a["spawn_key"].tolist()
+        columns["status"] += ["succeeded" if s == 0 else "diverged" for s in a["status"]]
+        for name in axis_names:
+            v = case.parameters.get(name)
+            columns[f"param.{name}"] += [json.dumps(v) if isinstance(v, dict | list) else v] * n
+        for col, values in per_realization_quantities(results, a).items():
+            quantity_columns.setdefault(col, []).extend(values.tolist())
+    return pa.table({**columns, **quantity_columns})
+
+
+def per_realization_quantities(results: StudyResults, a: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Named per-realization columns: peak force, time, strain energy, accelerations per slipper."""
+    out = {}
+    for s, slipper in enumerate(results.slippers):
+        out[f"{slipper}.peak_force"] = a["peak_force"][:, s]
+        out[f"{slipper}.peak_time"] = a["peak_time"][:, s]
+        out[f"{slipper}.strain_energy"] = a["strain_energy"][:, s]
+        for d, dof in enumerate(results.dof_names):
+            out[f"{slipper}.{dof}dd"] = a["peak_accelerations"][:, s, d]
+        out[f"{slipper}.impacts"] = a["impacts"][:, s].astype(float)
+        out[f"{slipper}.contact_fraction"] = a["contact_fraction"][:, s]
+    out["max_node_acceleration"] = a["max_node_acceleration"]
+    return out
+
+
+def reduce(archive: Archive, study_id: int) -> tuple[StudyResults, Path | None]:
+    """Collect the study, write its per-realization Parquet table and store its summary tables
+    (statistics, Tables 2/3, the printed text) as the study's ``study-tables`` artifact: the
+    study's reduce step. Idempotent: the same runs give the same files."""
+    results = collect(archive, study_id)
+    path = None
+    if any(c.arrays for c in results.cases):
+        path = archive.write_parquet(study_id, results_table(results), kind=RESULTS_TABLE)
+    store_tables(archive, results)
+    return results, path
+
+
+def tables_of(results: StudyResults) -> tuple[dict, str]:
+    """The study's summary tables as a JSON document (what ``sledyne study --json`` prints) and as
+    the text ``sledyne study`` prints."""
+    from solver.study.tables import CaseData, summary_tables, tables_document
+
+    cases = [CaseData(c.index, c.parameters, c.arrays) for c in results.cases]
+    doc = tables_document(cases, results.slippers, results.dof_names, results.units)
+    doc.update(study=results.study.id, name=results.spec.name, entropy=results.entropy)
+    doc["failed_runs"] = [
+        {"case": c.index, "realization": f["realization"], "error": f["error"]}
+        for c in results.cases
+        for f in c.failed_runs
+    ]
+    text = summary_tables(cases, results.slippers, results.dof_names, results.units, results.spec.tables)
+    return doc, text
+
+
+def store_tables(archive: Archive, results: StudyResults):
+    """Archive the summary tables (UTF-8 bytes of the canonical JSON and of the text, in one HDF5 file:
+    content-addressed like every other artifact, so an unchanged study keeps its file and its ETag)."""
+    doc, text = tables_of(results)
+    arrays = {
+        "document_json": np.frombuffer(canonical_json(json_safe(doc, "tables")).encode(), dtype=np.uint8),
+        "text": np.frombuffer(text.encode(), dtype=np.uint8),
+    }
+    return archive.attach_arrays(arrays, TABLES, study_id=results.study.id)
+
+
+def stored_tables(archive: Archive, study_id: int):
+    """(document, text, artifact) of the study's newest summary tables; None before its reduce step."""
+    page = archive.list_artifacts(study_id=study_id, kind=TABLES, limit=1000)
+    if not page.items:
+        return None
+    artifact = max(page.items, key=lambda a: a.id)
+    arrays = archive.arrays.get(artifact.content_hash)
+    doc = json.loads(arrays["document_json"].tobytes().decode())
+    return doc, arrays["text"].tobytes().decode(), artifact
