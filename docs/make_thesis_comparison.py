@@ -1,6 +1,6 @@
 """Regenerate docs/thesis-comparison.md: our thesis study beside Tischler's Tables 2a, 2b, 3, and
 which of the thesis's conclusions 1-5 our results support. Every number is computed here (the
-thesis's from ../shared/seed/thesis_tables.json, ours by running examples/thesis_study.yaml and
+thesis's from solver/data/thesis_tables.json, ours by running examples/thesis_study.yaml and
 examples/thesis_ensemble.yaml through the archive); nothing is typed in.
 
 Run: ``.venv/bin/python docs/make_thesis_comparison.py [--out DIR]``.

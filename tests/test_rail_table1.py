@@ -35,10 +35,10 @@ def test_table1_freq_reproduces_the_printed_pmf_and_cdf_columns():
     assert h.cdf[-1] == 1.0
 
 
-def test_table1_agrees_with_the_shared_transcription():
-    path = Path("/work/shared/seed/thesis_tables.json")
-    if not path.exists():
-        pytest.skip("shared thesis transcription not available")
+def test_table1_agrees_with_the_thesis_tables_transcription():
+    """solver/data/table1.json (what the rails use) against the separate transcription of all the
+    thesis's surviving tables (solver/data/thesis_tables.json, what docs/thesis-comparison.md uses)."""
+    path = Path(__file__).resolve().parents[1] / "solver" / "data" / "thesis_tables.json"
     t = json.loads(path.read_text())["table1_rail_roughness_histogram"]
     h = table1()
     assert t["freq"] == h.freq.tolist()
