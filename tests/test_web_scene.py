@@ -175,10 +175,9 @@ def test_selecting_a_mode_builds_its_frames_and_the_player_toggles_them(session)
 def test_ride_panel_re_rides_the_archived_realization(session, archive_dir):
     _, ids = archive_dir
     panel = session.panels["Ride"]
-    panel.choices.refill(
-        panel.study, panel.study.options, keep=next(o for o in panel.study.options if o.startswith(f"{ids['thesis']}:"))
-    )
-    panel._pick_study()
+    study = panel.studies.dropdown
+    panel.choices.refill(study, study.options, keep=next(o for o in study.options if o.startswith(f"{ids['thesis']}:")))
+    panel.studies.pick()
     rp = panel.replay
     assert rp is not None and rp.inputs.study_id == ids["thesis"]
     assert "Peaks match the archive." in panel.status.content
@@ -234,12 +233,11 @@ def test_deformation_panel_strain_energy_is_table_3(session):
 def test_study_panel_tables_sweep_and_distribution(session, archive_dir):
     _, ids = archive_dir
     panel = session.panels["Study"]
+    study = panel.studies.dropdown
     panel.choices.refill(
-        panel.study,
-        panel.study.options,
-        keep=next(o for o in panel.study.options if o.startswith(f"{ids['ensemble']}:")),
+        study, study.options, keep=next(o for o in study.options if o.startswith(f"{ids['ensemble']}:"))
     )
-    panel._pick_study()
+    panel.studies.pick()
     data = panel.data
     assert data.axis_names == ["k"] and all(c.realizations == 6 for c in data.cases)
     assert "STRAIN ENERGY" in panel.tables.content  # the CLI's distribution tables
@@ -280,7 +278,7 @@ def test_new_study_form_submits_and_follows_the_job(session):
         time.sleep(0.2)
     assert "**succeeded**, 4 of 4 rides done" in panel.status.content, panel.status.content
     assert panel.progress.value == 100.0
-    study = session.panels["Study"].study
+    study = session.panels["Study"].studies.dropdown
     deadline = time.monotonic() + 30  # the follower publishes the new study right after showing it
     while time.monotonic() < deadline and not any("from the form" in o for o in study.options):
         time.sleep(0.1)

@@ -1,9 +1,10 @@
-"""The viewer server: one viser server, one session per browser.
+"""The viewer server: one viser server, one session per browser, the tabs each session shows.
 
 ``serve`` is what ``sledyne view`` and ``sledyne serve`` run; ``Viewer`` is the same server as an
-object, for the tests and the benchmark. Bound to 127.0.0.1 unless told otherwise — viser has no
-authentication, so anything wider belongs behind a proxy that has it — and the share button (a
-tunnel to viser's public relay) is off.
+object, for the tests and the benchmark. The app picks the backend (``open_backend``) and owns the
+list of tabs (``TABS``), which it hands to every session. Bound to 127.0.0.1 unless told otherwise
+— viser has no authentication, so anything wider belongs behind a proxy that has it — and the share
+button (a tunnel to viser's public relay) is off.
 """
 
 from __future__ import annotations
@@ -11,23 +12,32 @@ from __future__ import annotations
 import threading
 import time
 import traceback
+from pathlib import Path
 
 import viser
 
 # The panels are imported here, not at the first browser's connection: trimesh and the archive's
 # SQLAlchemy and Arrow take seconds to import, which the first engineer would otherwise wait for.
-import web.panels.deformation
-import web.panels.model
-import web.panels.modes
-import web.panels.ride
-import web.panels.study
-import web.panels.submit  # noqa: F401
-from web.backend import Backend, open_backend
-from web.session import PANEL_WIDTH, Session
+from web.backend.base import Backend
+from web.panels.deformation import DeformationPanel
+from web.panels.model import ModelPanel
+from web.panels.modes import ModesPanel
+from web.panels.ride import RidePanel
+from web.panels.study import StudyPanel
+from web.panels.submit import SubmitPanel
+from web.session import PANEL_WIDTH, Session, Tab
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 BRAND_COLOR = (30, 70, 140)
+TABS = (
+    Tab("Model", "box", ModelPanel),
+    Tab("Modes", "wave-sine", ModesPanel),
+    Tab("Ride", "chart-line", RidePanel),
+    Tab("Deformation", "vector-triangle", DeformationPanel),
+    Tab("Study", "table", StudyPanel),
+    Tab("New study", "player-play", SubmitPanel),
+)
 
 
 class Viewer:
@@ -71,7 +81,7 @@ class Viewer:
         return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}"
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        session = Session(client, self.backend)
+        session = Session(client, self.backend, TABS)
         with self._lock:
             self.sessions[client.client_id] = session
         try:
@@ -105,6 +115,19 @@ def _prepare(backend: Backend, entry, done: threading.Event) -> None:
         pass
     finally:
         done.set()
+
+
+def open_backend(*, data_dir: str | None = None, api_url: str | None = None) -> Backend:
+    """The HTTP API's backend when given its URL, else the archive in ``data_dir`` (./sledyne-data)."""
+    if data_dir and api_url:
+        raise ValueError("give a data directory or an API URL, not both")
+    if api_url:
+        from web.backend.http import ApiBackend
+
+        return ApiBackend(api_url)
+    from web.backend.local import LocalBackend
+
+    return LocalBackend(Path(data_dir or "./sledyne-data"))
 
 
 def serve(host: str, port: int, *, data_dir: str | None = None, api_url: str | None = None) -> None:

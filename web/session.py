@@ -1,10 +1,11 @@
-"""One browser's viewer: its panels, its part of the scene, and what it has picked.
+"""One browser's viewer: its tabs, its part of the scene, and what it has picked.
 
 Everything a browser sees is built through its own ``ClientHandle`` (``client.gui``,
 ``client.scene``), so each engineer picks their own model, mode and case; a reload is a new
-client and ``web.app`` builds a new session for it. Panels do not call each other: a panel that
-picks something *publishes* it here ("model", "ride", "study") and the panels that show it
-*subscribe* — the model panel publishes the loaded sled, the modes and deformation panels draw it.
+client and ``web.app`` builds a new session for it, with the app's list of tabs. The session is
+the panels' message bus and imports none of them: a panel that picks something *publishes* it
+here ("model", "ride", "study") and the panels that show it *subscribe* — the model panel
+publishes the loaded sled, the modes and deformation panels draw it.
 
 The 3-D view shows one layer at a time — the model, the animated mode, or the deformed shape —
 chosen in the "3-D view" dropdown or by the panel the engineer is working in; the slippers and
@@ -17,14 +18,14 @@ import io
 import threading
 import traceback
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from solver.fe.model import StructuralModel
-from web.backend import Backend, ModelEntry
+from web.backend.base import Backend, ModelEntry
 from web.structure import StructureGeometry
 
 LAYERS = {"Model": "/model", "Mode shape": "/modes", "Deformed shape": "/deformation"}
@@ -41,14 +42,24 @@ class LoadedModel:
     slipper_grids: dict[str, int] | None
 
 
+@dataclass(frozen=True)
+class Tab:
+    """One tab of the panel column: its title, its icon (tabler), and what builds its panel."""
+
+    title: str
+    icon: str
+    panel: Callable[[Session], Any]
+
+
 class Session:
-    def __init__(self, target, backend: Backend):
+    def __init__(self, target, backend: Backend, tabs: Sequence[Tab]):
         """``target``: a viser ``ClientHandle`` (a browser) — or the ``ViserServer`` itself, which
         has the same ``scene``/``gui`` and lets the tests drive a session without a browser."""
         self.target = target
         self.scene = target.scene
         self.gui = target.gui
         self.backend = backend
+        self.tabs = tuple(tabs)
         self._subscribers: dict[str, list[Callable[[Any], None]]] = defaultdict(list)
         self._current: dict[str, Any] = {}
         self._closers: list[Callable[[], None]] = []
@@ -138,13 +149,6 @@ class Session:
     # ---- building
 
     def build(self) -> None:
-        from web.panels.deformation import DeformationPanel
-        from web.panels.model import ModelPanel
-        from web.panels.modes import ModesPanel
-        from web.panels.ride import RidePanel
-        from web.panels.study import StudyPanel
-        from web.panels.submit import SubmitPanel
-
         self.scene.set_up_direction("+z")
         for root in LAYERS.values():
             self.scene.add_frame(root, show_axes=False)
@@ -155,24 +159,15 @@ class Session:
         self.layer.on_update(lambda _: self.show_layer(self.layer.value))
         snapshot = self.gui.add_button("Save view as PNG", icon="camera", hint="the 3-D view as this browser draws it")
         snapshot.on_click(lambda _: self._save_png())
-        tabs = self.gui.add_tab_group()
-        for title, icon, panel in (
-            ("Model", "box", ModelPanel),
-            ("Modes", "wave-sine", ModesPanel),
-            ("Ride", "chart-line", RidePanel),
-            ("Deformation", "vector-triangle", DeformationPanel),
-            ("Study", "table", StudyPanel),
-            ("New study", "player-play", SubmitPanel),
-        ):
-            with tabs.add_tab(title, icon):
-                self.panels[title] = panel(self)
+        group = self.gui.add_tab_group()
+        for tab in self.tabs:
+            with group.add_tab(tab.title, tab.icon):
+                self.panels[tab.title] = tab.panel(self)
         self.show_layer("Model")
         # Each panel fills itself from the backend: the first model, the newest study, its first ride.
         # Only an engineer's own choices switch the 3-D view; filling in leaves it on the model.
         for panel in self.panels.values():
-            start = getattr(panel, "start", None)
-            if start is not None:
-                start()
+            panel.start()
 
     def _save_png(self) -> None:
         try:

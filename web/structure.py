@@ -25,7 +25,7 @@ from solver.fe.model import StructuralModel
 # most of its frame time (bench/viewer.py: the 10⁴-node plate's 19 800 edges took it from 4 to 1 frame/s).
 DENSE_EDGES = 4_000
 _QUAD_TRIANGLES = ((0, 1, 2), (0, 2, 3))
-RIGHT_RAIL_SLIPPERS = ("F1", "A1")  # DESIGN §3: F1 and A1 ride the right rail (y < 0 side)
+RIGHT_RAIL_SLIPPERS = ("F1", "A1")  # docs/design.md §3: F1 and A1 ride the right rail (y < 0 side)
 
 
 @dataclass(frozen=True)

@@ -20,14 +20,14 @@ import io
 import json
 import os
 import tempfile
-import threading
 from pathlib import Path
 
 import numpy as np
 
 from solver.fe.io import FORMAT_SUFFIX, model_format
 from solver.fe.model import StructuralModel
-from web.backend import BackendError, CaseResult, JobState, ModelEntry, RideInputs, StudyData, StudyEntry
+from web.backend import base
+from web.backend.base import BackendError, CaseResult, JobState, ModelEntry, RideInputs, StudyData, StudyEntry
 
 API_PREFIX = "/api/v1"
 KEY_VARIABLE = "SLEDYNE_API_KEY"
@@ -45,9 +45,8 @@ class ApiBackend:
             client, self._timeout = requests.Session(), {"timeout": TIMEOUT_S}
         self.client = client
         self._cache_dir = Path(tempfile.mkdtemp(prefix="sledyne-viewer-models-"))
-        self._models: dict[str, StructuralModel] = {}
-        self._ridden_on: dict[int, tuple[str, dict[str, int]] | None] = {}  # study id → (model ref, slipper grids)
-        self._lock = threading.Lock()
+        self._models = base.ModelCache()
+        self._grids = base.SlipperGridMemo()
 
     def describe(self) -> str:
         return f"API {self.url}"
@@ -99,25 +98,17 @@ class ApiBackend:
         """Model reference → slipper grids, from the studies that rode it: a study submitted over
         HTTP names both in its spec; one run by ``sledyne study`` names a file there, and the
         archive reference only in its runs' inputs."""
-        out: dict[str, dict[str, int]] = {}
-        for study in self._all("/studies"):
-            if study["id"] not in self._ridden_on:  # a study's inputs never change: ask once
-                self._ridden_on[study["id"]] = self._ridden_on_by(study)
-            hit = self._ridden_on[study["id"]]
-            if hit is not None:
-                out.setdefault(hit[0], hit[1])
-        return out
+        studies = {s["id"]: s for s in self._all("/studies")}
+        return self._grids.by_model(studies, lambda i: self._ride_of(studies[i]), prefix="archive:")
 
-    def _ridden_on_by(self, study: dict) -> tuple[str, dict[str, int]] | None:
+    def _ride_of(self, study: dict) -> dict:
+        """The study's ride document that names its model by archive reference (the spec's, or a run's)."""
         spec = study.get("spec") or self._json(f"/studies/{study['id']}").get("spec") or {}
         ride = spec.get("base") or {}
         if not str(ride.get("model", "")).startswith("archive:"):
             runs = self._json(f"/studies/{study['id']}/runs", limit=1)["items"]
             ride = self._json(f"/runs/{runs[0]['id']}")["inputs"].get("ride", {}) if runs else {}
-        model, grids = ride.get("model"), (ride.get("slippers") or {}).get("grids")
-        if isinstance(model, str) and model.startswith("archive:") and isinstance(grids, dict):
-            return model, {k: int(v) for k, v in grids.items()}
-        return None
+        return ride
 
     def _model_file(self, ref: str) -> Path:
         """The model's document as a local file (fetched once per content hash)."""
@@ -132,19 +123,7 @@ class ApiBackend:
         return path
 
     def load_model(self, key: str) -> StructuralModel:
-        with self._lock:
-            if key in self._models:
-                return self._models[key]
-        from solver.fe.errors import ModelError
-        from solver.fe.io import load_model
-
-        try:
-            model = load_model(self._model_file(key))
-        except ModelError as exc:
-            raise BackendError(str(exc)) from None
-        with self._lock:
-            self._models[key] = model
-        return model
+        return self._models.load(key, self._model_file)
 
     def add_model(self, filename: str, content: bytes) -> ModelEntry:
         files = {"file": (Path(filename).name, content, "application/octet-stream")}
@@ -179,11 +158,7 @@ class ApiBackend:
             else:
                 slippers, dofs = _split_columns(pq.read_table(io.BytesIO(raw)), cases)
         for run in self._all(f"/studies/{study_id}/runs", status="failed"):
-            error = run.get("error") or {}
-            failures.append(
-                f"case {run.get('case')}, realizations from {run.get('first_realization')}: "
-                f"{error.get('message') or error.get('detail') or error}"
-            )
+            failures.append(base.failure_text(run.get("case"), run.get("first_realization"), run.get("error") or {}))
         first = next(iter(self._all(f"/studies/{study_id}/runs", status="succeeded")), None)
         if first is not None:
             detail = self._json(f"/runs/{first['id']}")
@@ -287,7 +262,7 @@ def problem_text(response, *, write: bool = False) -> str:
 
 
 def _split_columns(table, cases: dict[int, CaseResult]) -> tuple[list[str], list[str]]:
-    """The per-realization table (worker.studies.results_table) back into per-case arrays."""
+    """The per-realization table (archive.reduce.results_table) back into per-case arrays."""
     columns = table.column_names
     slippers = sorted({c.split(".")[0] for c in columns if c.endswith(".peak_force")})
     dofs = []

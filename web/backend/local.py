@@ -1,8 +1,8 @@
 """``LocalBackend``: the viewer on a result archive directory (``sledyne view --data DIR``).
 
 Models are the archive's (stored by content hash) plus the bundled examples; studies are read
-with ``worker.studies.collect``. A study submitted from the form is planned into the archive by
-``worker.studies.submit`` and run here, in a background thread, by the same ``worker.execute.work``
+with ``archive.reduce.collect``. A study submitted from the form is planned into the archive by
+``archive.submission.submit`` and run here, in a background thread, by the same ``archive.execute.work``
 loop the Celery workers and ``sledyne study`` run; its job is the study itself, followed through
 the archive's run states.
 """
@@ -17,21 +17,16 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
+from archive.inputs import run_input
+from archive.references import MODEL_REF
 from solver.fe.io import DECK_SUFFIXES, MODEL_FORMATS, load_model
 from solver.fe.model import StructuralModel
-from web.backend import (
-    BackendError,
-    CaseResult,
-    JobState,
-    ModelEntry,
-    RideInputs,
-    StudyData,
-    StudyEntry,
-)
+from web.backend import base
+from web.backend.base import BackendError, CaseResult, JobState, ModelEntry, RideInputs, StudyData, StudyEntry
 
 EXAMPLES_DIR = Path(__file__).resolve().parents[2] / "examples"
 EXAMPLE = "example:"
-ARCHIVED = "archive:"
+ARCHIVED = MODEL_REF
 JOB_PREFIX = "local-"
 
 
@@ -39,11 +34,11 @@ class LocalBackend:
     def __init__(self, data_dir: Path, *, examples_dir: Path | None = EXAMPLES_DIR):
         self.data_dir = Path(data_dir)
         self.examples_dir = examples_dir if examples_dir and examples_dir.is_dir() else None
-        self._models: dict[str, StructuralModel] = {}
-        self._lock = threading.Lock()
+        self._models = base.ModelCache()
+        self._lock = threading.Lock()  # guards the runners
         self._runners: dict[int, threading.Thread] = {}
         self._runner_errors: dict[int, str] = {}
-        self._ridden_on: dict[int, tuple[str, dict[str, int]] | None] = {}  # study id → (model key, slipper grids)
+        self._grids = base.SlipperGridMemo()
 
     @cached_property
     def archive(self):
@@ -83,18 +78,11 @@ class LocalBackend:
 
     def _archived_slipper_grids(self) -> dict[str, dict[str, int]]:
         """Model key → the slipper grids a study of the archive rode it on (the first study that did)."""
-        out: dict[str, dict[str, int]] = {}
-        for study in _all(self.archive.list_studies):
-            if study.id not in self._ridden_on:  # a study's inputs never change: read them once
-                runs = self.archive.study_runs(study.id)
-                ride = json.loads(runs[0].run.inputs["ride"]) if runs else {}
-                model, slippers = ride.get("model"), (ride.get("slippers") or {}).get("grids")
-                ok = isinstance(model, str) and isinstance(slippers, dict)
-                self._ridden_on[study.id] = (model, {k: int(v) for k, v in slippers.items()}) if ok else None
-            hit = self._ridden_on[study.id]
-            if hit is not None:
-                out.setdefault(hit[0], hit[1])
-        return out
+        return self._grids.by_model((s.id for s in _all(self.archive.list_studies)), self._first_ride)
+
+    def _first_ride(self, study_id: int) -> dict:
+        runs = self.archive.study_runs(study_id)
+        return run_input(runs[0].run.inputs, "ride") if runs else {}
 
     def model_path(self, key: str) -> Path:
         if key.startswith(EXAMPLE) and self.examples_dir is not None:
@@ -102,8 +90,8 @@ class LocalBackend:
             if path.is_file():
                 return path
         if key.startswith(ARCHIVED):
+            from archive.materialize import materialize_model
             from archive.store import NotFoundError
-            from worker.execute import materialize_model
 
             try:
                 return materialize_model(self.archive, key[len(ARCHIVED) :])
@@ -112,18 +100,7 @@ class LocalBackend:
         raise BackendError(f"no model {key!r} in {self.describe()}")
 
     def load_model(self, key: str) -> StructuralModel:
-        with self._lock:
-            if key in self._models:
-                return self._models[key]
-        from solver.fe.errors import ModelError
-
-        try:
-            model = load_model(self.model_path(key))
-        except ModelError as exc:
-            raise BackendError(str(exc)) from None
-        with self._lock:
-            self._models[key] = model
-        return model
+        return self._models.load(key, self.model_path)
 
     def add_model(self, filename: str, content: bytes) -> ModelEntry:
         """Store an uploaded deck in the archive (after checking that it reads as a model)."""
@@ -144,8 +121,7 @@ class LocalBackend:
                 raise BackendError(f"{filename}: {exc}") from None
         record = self.archive.put_model(text, MODEL_FORMATS[suffix], title=filename, units=model.units)
         key = ARCHIVED + record.content_hash
-        with self._lock:
-            self._models[key] = model
+        self._models.keep(key, model)
         return ModelEntry(key, f"{filename} (archive {record.id})", "uploaded", None, model.units)
 
     # ---- studies
@@ -157,17 +133,15 @@ class LocalBackend:
         ]
 
     def study_data(self, study_id: int) -> StudyData:
+        from archive.reduce import collect
         from archive.store import NotFoundError
-        from worker.studies import collect
 
         try:
             results = collect(self.archive, study_id)
         except NotFoundError:
             raise BackendError(f"no study {study_id} in {self.describe()}") from None
         failures = [
-            f"case {c.index}, realizations from {f['realization']}: {_error_text(f['error'])}"
-            for c in results.cases
-            for f in c.failed_runs
+            base.failure_text(c.index, f["realization"], f["error"]) for c in results.cases for f in c.failed_runs
         ]
         return StudyData(
             id=study_id,
@@ -182,33 +156,29 @@ class LocalBackend:
         )
 
     def ride_inputs(self, study_id: int, case: int, realization: int) -> RideInputs:
+        from archive.materialize import ride_document
         from archive.records import RunStatus
-        from worker.execute import ride_document
+        from archive.replay import locate
 
-        for member in self.archive.study_runs(study_id):
-            if member.case_index != case:
-                continue
-            inputs = {name: json.loads(text) for name, text in member.run.inputs.items()}
-            chunk = inputs["chunk"]
-            if not chunk["first_realization"] <= realization < chunk["first_realization"] + chunk["count"]:
-                continue
-            if member.run.status != RunStatus.SUCCEEDED:
-                raise BackendError(f"case {case} realization {realization} has not succeeded ({member.run.status})")
-            return RideInputs(
-                study_id=study_id,
-                case=case,
-                realization=realization,
-                document=ride_document(self.archive, inputs),
-                entropy=int(member.run.seed_entropy),
-                spawn_key=int(chunk["spawn_offset"]) + realization,
-            )
-        raise BackendError(f"study {study_id} has no case {case} realization {realization}")
+        where = locate(self.archive, study_id, case, realization)
+        if where is None:
+            raise BackendError(f"study {study_id} has no case {case} realization {realization}")
+        if where.run.status != RunStatus.SUCCEEDED:
+            raise BackendError(f"case {case} realization {realization} has not succeeded ({where.run.status})")
+        return RideInputs(
+            study_id=study_id,
+            case=case,
+            realization=realization,
+            document=ride_document(self.archive, where.ride),
+            entropy=where.entropy,
+            spawn_key=where.spawn,
+        )
 
     # ---- submitting and following a study
 
     def submit_study(self, spec: dict, model_key: str) -> JobState:
+        from archive.submission import StudyInputError, submit
         from solver.study.spec import StudySpec
-        from worker.studies import StudyInputError, submit
 
         document = json.loads(json.dumps(spec))
         document.setdefault("base", {})["model"] = str(self.model_path(model_key).resolve())
@@ -234,8 +204,8 @@ class LocalBackend:
         runner.start()
 
     def _execute(self, study_id: int) -> None:
-        from worker.execute import work
-        from worker.studies import reduce
+        from archive.execute import work
+        from archive.reduce import reduce
 
         try:
             work(self.archive, study_id=study_id)
@@ -256,7 +226,7 @@ class LocalBackend:
         # Progress in rides, as the API counts it: the realizations of the runs that are done.
         done = total = 0
         for member in self.archive.study_runs(study_id):
-            rides = json.loads(member.run.inputs["chunk"])["count"]
+            rides = run_input(member.run.inputs, "chunk")["count"]
             total += rides
             done += rides if str(member.run.status) in ("succeeded", "failed", "canceled") else 0
         status = str(study.status)
@@ -266,7 +236,7 @@ class LocalBackend:
         error = self._runner_errors.get(study_id)
         if status == "failed" and error is None:
             failed = self.archive.study_runs(study_id, status="failed")
-            error = _error_text(failed[0].run.error) if failed else "a run failed"
+            error = base.error_text(failed[0].run.error) if failed else "a run failed"
         return JobState(job_id, status, done, total, study_id, error)
 
 
@@ -292,16 +262,10 @@ def _example_slipper_grids(folder: Path) -> dict[str, dict[str, int]]:
         ride = doc.get("base", doc) if isinstance(doc, dict) else None
         if not isinstance(ride, dict):
             continue
-        model, grids = ride.get("model"), (ride.get("slippers") or {}).get("grids")
-        if isinstance(model, str) and isinstance(grids, dict):
-            out.setdefault(Path(model).name, {k: int(v) for k, v in grids.items()})
+        hit = base.ridden_on(ride)
+        if hit is not None:
+            out.setdefault(Path(hit[0]).name, hit[1])
     return out
-
-
-def _error_text(error) -> str:
-    if isinstance(error, dict):
-        return str(error.get("message") or error.get("detail") or error)
-    return str(error)
 
 
 def _validation_text(exc: ValidationError) -> str:

@@ -10,13 +10,11 @@ strain energy stated beside it.
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
 from web import charts, colormap
-from web.controls import Choices
 from web.export import csv_bytes
+from web.panels.base import Panel
 from web.replay import Replay
 from web.session import LoadedModel, Session
 from web.structure import StructureGeometry, build_geometry, element_volumes
@@ -27,17 +25,15 @@ SCALE_PERCENTILE = 95
 EDGE_COLOR = (40, 40, 40)
 
 
-class DeformationPanel:
+class DeformationPanel(Panel):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
+        super().__init__(session)
+        gui = self.gui
         self.replay: Replay | None = None
         self.cases: dict = {}
         self.geometry: StructureGeometry | None = None
         self.volumes: dict[int, float] = {}
         self._ghost_of: StructureGeometry | None = None  # the geometry the undeformed lines show
-        self._lock = threading.Lock()
-        self.choices = Choices()
         self.status = gui.add_markdown("Pick a ride in the **Ride** tab: its slipper peaks are the load cases.")
         self.case = gui.add_dropdown("Load case", ("(none)",), hint="the inertial loads at this slipper's peak")
         self.exaggeration = gui.add_slider(

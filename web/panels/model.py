@@ -10,13 +10,13 @@ weight generator reports them). Publishes the loaded sled as "model".
 from __future__ import annotations
 
 import html
-import threading
 
 import numpy as np
 
-from web.backend import BackendError, ModelEntry
-from web.controls import Choices
+from web.backend.base import BackendError, ModelEntry
 from web.export import csv_bytes
+from web.panels.base import Panel
+from web.panels.pickers import model_picker
 from web.session import LoadedModel, Session
 from web.slipper_grids import format_slippers, parse_slippers
 from web.structure import build_geometry
@@ -40,14 +40,14 @@ RAIL_COLOR = (90, 90, 90)
 MAX_GRID_LABELS = 600  # beyond this, grid-id labels would hide the model (and flood the browser)
 
 
-class ModelPanel:
+class ModelPanel(Panel):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
-        self._entries: list[ModelEntry] = []
-        self._lock = threading.Lock()
-        self.choices = Choices()
-        self.model_choice = gui.add_dropdown("Model", ("(loading…)",), hint="bundled examples and archived decks")
+        super().__init__(session)
+        gui = self.gui
+        self.models = model_picker(
+            self, hint="bundled examples and archived decks", on_refill=self._refilled,
+            on_empty=lambda: self.say("No models yet: upload a deck in **New study**."),
+        )  # fmt: skip
         self.slippers = gui.add_text(
             "Slipper grids", "", hint="name=grid pairs, e.g. F1=61 F2=63 A1=11 A2=13 (blank: none)"
         )
@@ -62,7 +62,7 @@ class ModelPanel:
         self.legend = gui.add_html("")
         self.export = gui.add_button("Download grids and masses (CSV)", icon="download")
         self.loaded: LoadedModel | None = None
-        self.choices.on_change(self.model_choice, lambda user: self._load_selected(use_known_slippers=True))
+        self.choices.on_change(self.models.dropdown, lambda user: self._load_selected(use_known_slippers=True))
         self.apply.on_click(lambda _: self._load_selected(use_known_slippers=False))
         self.choices.on_change(
             self.show_edges, lambda user: self._draw_edges(self.loaded.geometry if self.loaded else None)
@@ -71,33 +71,19 @@ class ModelPanel:
         self.show_slipper_labels.on_update(lambda _: self._toggle("/supports/labels", self.show_slipper_labels.value))
         self.show_grid_labels.on_update(lambda _: self._draw_grid_labels())
         self.export.on_click(lambda _: self._export())
-        session.subscribe("models-changed", lambda key: self.refresh(select=key))
 
     def start(self) -> None:
-        self.refresh()
+        self.models.refresh()
 
     # ---- choosing
 
-    def refresh(self, select: str | None = None) -> None:
-        """Re-read the model list; keep (or pick ``select``) the current model."""
-        try:
-            self._entries = self.session.backend.list_models()
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        if not self._entries:
-            self.status.content = "No models yet: upload a deck in **New study**."
-            return
-        wanted = next((e.title for e in self._entries if e.key == select), None)
-        changed = self.choices.refill(self.model_choice, [e.title for e in self._entries], keep=wanted)
-        if changed or self.loaded is None or wanted:
+    def _refilled(self, changed: bool) -> None:
+        """The model list was read again: load the pick if it moved, or if nothing is loaded yet."""
+        if changed or self.loaded is None:
             self._load_selected(use_known_slippers=True)
 
-    def entry(self) -> ModelEntry | None:
-        return next((e for e in self._entries if e.title == self.model_choice.value), None)
-
     def _load_selected(self, *, use_known_slippers: bool) -> None:
-        entry = self.entry()
+        entry = self.models.selected()
         if entry is None:
             return
         if use_known_slippers:

@@ -9,33 +9,23 @@ play/pause and speed controls; frames are precomputed and toggled (``web.animati
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
 from web import colormap
 from web.animation import Player
-from web.controls import Choices
 from web.export import csv_bytes
 from web.modal_view import DEFAULT_MODES, ModeSet, mode_set
+from web.panels.base import Panel
 from web.session import LoadedModel, Session
 from web.surfaces import nodal_fringe, segment_points, unlit_glb
 
 GHOST_COLOR = (185, 185, 185)
 
 
-class ModesPanel:
+class ModesPanel(Panel):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
-        self.loaded: LoadedModel | None = None
-        self.modes: ModeSet | None = None
-        self._frames: list = []
-        self.choices = Choices()
-        self._lock = threading.Lock()
-        self._generation = 0
-        self._stale = True  # the frames on the browser are not those of the selected mode and amplitude
-        self._wants_play = True  # the play/pause button's state (the player also pauses off the mode layer)
+        super().__init__(session)
+        gui = self.gui
         self.status = gui.add_markdown("Load a model in the **Model** tab.")
         self.count = gui.add_number("Modes to compute", DEFAULT_MODES, min=1, max=60, step=1)
         self.choice = gui.add_dropdown("Mode", ("(none)",), hint="pick a mode to animate it")
@@ -49,6 +39,13 @@ class ModesPanel:
             self.speed = gui.add_slider("Speed", min=0.1, max=3.0, step=0.1, initial_value=1.0)
             self.legend = gui.add_html("")
         self.export = gui.add_button("Download modes (CSV)", icon="download")
+        # What the view shows: the loaded model's modes, and the animation frames of the selected one.
+        self.loaded: LoadedModel | None = None
+        self.modes: ModeSet | None = None
+        self._frames: list = []
+        self._generation = 0
+        self._stale = True  # the frames on the browser are not those of the selected mode and amplitude
+        self._wants_play = True  # the play/pause button's state (the player also pauses off the mode layer)
         self.player = Player(self._show_frame)
         session.on_close(self.player.stop)
         session.subscribe("model", self._on_model)

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from web import charts
-from web.backend import BackendError, StudyData, StudyEntry
-from web.controls import Choices
+from web.backend.base import StudyData, StudyEntry
 from web.export import csv_bytes
+from web.panels.pickers import StudyPicker, StudyView
 from web.replay import Replay, replay
 from web.session import Session
 
@@ -23,15 +23,15 @@ CONTACT_WINDOW_S = 0.02  # the contact chart opens on ±20 ms around the slipper
 STATE_WORDS = "−1 on top of the railhead · 0 free in the gap · +1 lip under the railhead"
 
 
-class RidePanel:
+class RidePanel(StudyView):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
-        self._studies: list[StudyEntry] = []
-        self.data: StudyData | None = None
+        super().__init__(session)
+        gui = self.gui
         self.replay: Replay | None = None
-        self.choices = Choices()
-        self.study = gui.add_dropdown("Study", ("(none)",))
+        self.studies = StudyPicker(
+            self, on_pick=self._show_study, ridden_only=True,
+            empty="No studies in the archive yet: submit one in **New study**.",
+        )  # fmt: skip
         self.case = gui.add_dropdown("Case", ("(none)",))
         self.realization = gui.add_number("Realization", 0, min=0, max=0, step=1)
         self.refresh_button = gui.add_button("Refresh study list", icon="refresh")
@@ -45,54 +45,16 @@ class RidePanel:
         self.node = gui.add_dropdown("Mass point", ("(none)",), hint="grid and station of the mass point charted below")
         self.node_chart = charts.Chart(gui, height=CHART_HEIGHT)
         self.export = gui.add_button("Download histories (CSV)", icon="download")
-        self.choices.on_change(self.study, lambda user: self._pick_study())
         self.choices.on_change(self.case, lambda user: self._pick_case())
         self.choices.on_change(self.realization, lambda user: self._ride())
-        self.refresh_button.on_click(lambda _: self.refresh())
+        self.refresh_button.on_click(lambda _: self.studies.refresh())
         self.choices.on_change(self.slipper, lambda user: self._draw_contact())
         self.choices.on_change(self.node, lambda user: self._draw_node())
         self.export.on_click(lambda _: self._export())
-        session.subscribe("study", self._follow_study)
-        session.subscribe("studies-changed", lambda study_id: self.refresh(select=study_id))
-
-    def start(self) -> None:
-        self.refresh()
 
     # ---- choosing a study, case and realization
 
-    def refresh(self, select: int | None = None) -> None:
-        try:
-            self._studies = [s for s in self.session.backend.list_studies() if s.n_runs]
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        if not self._studies:
-            self.status.content = "No studies in the archive yet: submit one in **New study**."
-            return
-        wanted = next((s.label for s in self._studies if s.id == select), None)
-        newest = self._studies[-1].label
-        keep = wanted or (self.study.value if self.data is not None else newest)
-        self.choices.refill(self.study, [s.label for s in self._studies], keep=keep)
-        self._pick_study()
-
-    def _follow_study(self, study_id: int) -> None:
-        entry = next((s for s in self._studies if s.id == study_id), None)
-        if entry is not None and self.study.value != entry.label:
-            with self.choices.quiet(self.study):
-                self.study.value = entry.label
-            self._pick_study()
-
-    def _pick_study(self) -> None:
-        entry = next((s for s in self._studies if s.label == self.study.value), None)
-        if entry is None:
-            return
-        try:
-            data = self.session.backend.study_data(entry.id)
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        self.data = data
-        self.session.publish("study", entry.id)
+    def _show_study(self, entry: StudyEntry, data: StudyData) -> None:
         cases = [c for c in data.cases if c.realizations]
         if not cases:
             self.status.content = f"Study {entry.id} has no finished realizations yet ({entry.status})."

@@ -21,9 +21,9 @@ import viser.uplot as uplot
 from solver.study.tables import CaseData, summary_tables
 from solver.study.tables import label as axis_label
 from web import charts
-from web.backend import BackendError, StudyData, StudyEntry
-from web.controls import Choices
+from web.backend.base import StudyData, StudyEntry
 from web.export import csv_bytes
+from web.panels.pickers import StudyPicker, StudyView
 from web.session import Session
 
 CHART_HEIGHT = 230
@@ -76,14 +76,11 @@ def _dof_symbol(dof: str) -> str:
     return {"z": "z̈", "theta": "θ̈"}.get(dof, f"q̈{dof[1:]}" if dof.startswith("q") else f"{dof}dd")
 
 
-class StudyPanel:
+class StudyPanel(StudyView):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
-        self._studies: list[StudyEntry] = []
-        self.data: StudyData | None = None
-        self.choices = Choices()
-        self.study = gui.add_dropdown("Study", ("(none)",))
+        super().__init__(session)
+        gui = self.gui
+        self.studies = StudyPicker(self, on_pick=self._show_study, empty="No studies yet.")
         self.status = gui.add_markdown("")
         self.quantity = gui.add_dropdown("Result", ("peak slipper force",), hint="what the table and the charts show")
         self.slipper = gui.add_dropdown("Slipper", (ALL, *charts.SLIPPER_ORDER))
@@ -99,7 +96,6 @@ class StudyPanel:
             self.histogram = charts.Chart(gui, height=CHART_HEIGHT)
             self.exceedance = charts.Chart(gui, height=CHART_HEIGHT)
         self.export = gui.add_button("Download per-realization results (CSV)", icon="download")
-        self.choices.on_change(self.study, lambda user: self._pick_study())
         for control in (self.quantity, self.slipper):
             self.choices.on_change(control, lambda user: self._draw_table())
         for control in (self.quantity, self.axis, self.slipper):
@@ -107,44 +103,8 @@ class StudyPanel:
         for control in (self.quantity, self.slipper, self.case):
             self.choices.on_change(control, lambda user: self._draw_distribution())
         self.export.on_click(lambda _: self._export())
-        session.subscribe("study", self._follow_study)
-        session.subscribe("studies-changed", lambda study_id: self.refresh(select=study_id))
 
-    def start(self) -> None:
-        self.refresh()
-
-    def refresh(self, select: int | None = None) -> None:
-        try:
-            self._studies = self.session.backend.list_studies()
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        if not self._studies:
-            self.status.content = "No studies yet."
-            return
-        wanted = next((s.label for s in self._studies if s.id == select), None)
-        keep = wanted or (self.study.value if self.data is not None else self._studies[-1].label)
-        self.choices.refill(self.study, [s.label for s in self._studies], keep=keep)
-        self._pick_study()
-
-    def _follow_study(self, study_id: int) -> None:
-        entry = next((s for s in self._studies if s.id == study_id), None)
-        if entry is not None and self.study.value != entry.label:
-            with self.choices.quiet(self.study):
-                self.study.value = entry.label
-            self._pick_study()
-
-    def _pick_study(self) -> None:
-        entry = next((s for s in self._studies if s.label == self.study.value), None)
-        if entry is None:
-            return
-        try:
-            data = self.session.backend.study_data(entry.id)
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        self.data = data
-        self.session.publish("study", entry.id)
+    def _show_study(self, entry: StudyEntry, data: StudyData) -> None:
         done = sum(c.realizations for c in data.cases)
         failures = "".join(f"\n\n⚠ {html.escape(f, quote=False)}" for f in data.failures[:5])
         self.status.content = (

@@ -15,8 +15,9 @@ import html
 import threading
 import time
 
-from web.backend import BackendError, JobState, ModelEntry
-from web.controls import Choices
+from web.backend.base import BackendError, JobState
+from web.panels.base import Panel
+from web.panels.pickers import model_picker
 from web.session import Session
 from web.slipper_grids import format_slippers, parse_slippers
 
@@ -91,13 +92,11 @@ def build_spec(
     return spec
 
 
-class SubmitPanel:
+class SubmitPanel(Panel):
     def __init__(self, session: Session):
-        self.session = session
-        gui = session.gui
-        self._entries: list[ModelEntry] = []
-        self.choices = Choices()
-        self.model = gui.add_dropdown("Model", ("(loading…)",))
+        super().__init__(session)
+        gui = self.gui
+        self.models = model_picker(self, on_refill=lambda changed: self._pick_model(), on_empty=self._no_models)
         self.upload = gui.add_upload_button("Upload a deck (.bdf, .dat, .yaml, .json)", icon="upload")
         self.name = gui.add_text("Study name", "viewer study")
         self.slippers = gui.add_text("Slipper grids", "", hint="name=grid pairs, e.g. F1=61 F2=63 A1=11 A2=13")
@@ -119,32 +118,18 @@ class SubmitPanel:
         self._job: JobState | None = None
         self._stop = threading.Event()
         session.on_close(self._stop.set)
-        self.choices.on_change(self.model, lambda user: self._pick_model())
+        self.choices.on_change(self.models.dropdown, lambda user: self._pick_model())
         self.upload.on_upload(lambda _: self._upload())
         self.submit.on_click(lambda _: self._submit())
-        session.subscribe("models-changed", lambda key: self.refresh(select=key))
 
     def start(self) -> None:
-        self.refresh()
+        self.models.refresh()
 
-    def refresh(self, select: str | None = None) -> None:
-        try:
-            self._entries = self.session.backend.list_models()
-        except BackendError as exc:
-            self.status.content = f"⚠ {exc}"
-            return
-        if not self._entries:
-            self.model.options = ["(upload a deck)"]
-            return
-        wanted = next((e.title for e in self._entries if e.key == select), None)
-        self.choices.refill(self.model, [e.title for e in self._entries], keep=wanted)
-        self._pick_model()
-
-    def entry(self) -> ModelEntry | None:
-        return next((e for e in self._entries if e.title == self.model.value), None)
+    def _no_models(self) -> None:
+        self.models.dropdown.options = ["(upload a deck)"]
 
     def _pick_model(self) -> None:
-        entry = self.entry()
+        entry = self.models.selected()
         if entry is None:
             return
         self.slippers.value = format_slippers(entry.slipper_grids)
@@ -192,7 +177,7 @@ class SubmitPanel:
         )
 
     def _submit(self) -> None:
-        entry = self.entry()
+        entry = self.models.selected()
         if entry is None:
             self.status.content = "⚠ pick or upload a model first"
             return
