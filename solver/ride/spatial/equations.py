@@ -16,6 +16,8 @@ import numpy as np
 from solver.ride.errors import RideInputError
 from solver.ride.spatial.system import SpatialSystem
 
+INACTIVE_SPRING = 1e-3
+
 
 @dataclass(frozen=True)
 class ContactForces:
@@ -63,30 +65,50 @@ def accelerations(system: SpatialSystem, eta, eta_dot, rail, rail_rate, load) ->
     return np.linalg.solve(system.mass, rhs.T).T, forces
 
 
-def static_state(system: SpatialSystem, rail: np.ndarray, load: np.ndarray, *, max_iterations: int = 50) -> np.ndarray:
-    """η (R, n) at rest on the rails under ``load``, by an active set on the contact states.
+def static_state(system: SpatialSystem, rail: np.ndarray, load: np.ndarray, *, max_iterations: int = 60) -> np.ndarray:
+    """η (R, n) at rest on the rails under ``load``: the minimum of the potential energy
 
-    With states σ fixed the equilibrium is linear: (K + Σ_active k B Bᵀ) η = f + Σ_active k (Y + σg) B.
-    Coordinates nothing holds (sway without lateral slippers) stay at 0: the least-squares solution."""
+        Π(η) = ½ ηᵀKη − fᵀη + Σ_c ½ k_c δ̄_c(B_c·η − Y_c)²,
+
+    convex and piecewise quadratic (δ̄² is a squared dead zone), by Newton's method with a
+    backtracking line search: an active set alone can cycle when a warped rail lifts a slipper of a
+    stiff sled off its face. Coordinates nothing holds (sway without lateral slippers) stay at 0
+    (least-squares steps)."""
     B, k, _, g = _law(system)
-    R = rail.shape[0]
-    vertical = np.array([c.direction == "vertical" for c in system.contacts])
-    state = np.where(vertical & (load @ B.T < 0), -1.0, contact_states(-rail, g))  # weight down: on top
-    eta = np.zeros((R, system.n_dof))
-    todo = np.ones(R, dtype=bool)
-    tol = 1e-12 * np.maximum(1.0, np.abs(rail).max(initial=0.0)) + 1e-12 * g.max(initial=0.0)
+    K = system.stiffness
+    eta = np.zeros((rail.shape[0], system.n_dof))
+    for i in range(rail.shape[0]):
+        eta[i] = _minimum(K, load, B, k, g, rail[i], max_iterations)
+    return eta
+
+
+def _potential(K, load, B, k, g, rail, x) -> tuple[float, np.ndarray, np.ndarray]:
+    r = B @ x - rail
+    state = contact_states(r, g)
+    dbar = (r - state * g) * np.abs(state)
+    energy = 0.5 * x @ K @ x - load @ x + 0.5 * float(np.sum(k * dbar * dbar))
+    return energy, K @ x - load + B.T @ (k * dbar), k * np.abs(state)
+
+
+def _minimum(K, load, B, k, g, rail, max_iterations) -> np.ndarray:
+    x = np.zeros(K.shape[0])
+    energy, grad, active = _potential(K, load, B, k, g, rail, x)
+    scale = max(float(np.abs(load).max()), float(np.abs(k * (np.abs(rail) + g)).max(initial=0.0)), 1e-300)
     for _ in range(max_iterations):
-        for i in np.flatnonzero(todo):
-            active = k * np.abs(state[i])
-            A = system.stiffness + (B.T * active) @ B
-            b = load + ((rail[i] + state[i] * g) * active) @ B
-            eta[i] = np.linalg.lstsq(A, b, rcond=None)[0]
-        r = eta @ B.T - rail
-        new = contact_states(r, g)
-        new = np.where(np.abs(np.abs(r) - g) <= tol, state, new)  # exactly at a face: keep
-        settled = (new == state).all(axis=1)
-        todo &= ~settled
-        state = new
-        if not todo.any():
-            return eta
+        if np.abs(grad).max() <= 1e-10 * scale:  # forces balance to 10⁻¹⁰ of the largest load
+            return x
+        # a contact in its gap adds a thousandth of its spring to the step's matrix, so the weight
+        # finds the railhead instead of a flat direction; the line search keeps every step downhill
+        soft = active + INACTIVE_SPRING * k * (active == 0)
+        step = -np.linalg.lstsq(K + (B.T * soft) @ B, grad, rcond=None)[0]
+        slope = float(grad @ step)
+        t = 1.0
+        while True:
+            trial = x + t * step
+            e_trial, g_trial, a_trial = _potential(K, load, B, k, g, rail, trial)
+            roundoff = 1e-13 * (abs(energy) + scale * float(np.abs(trial).max()))
+            if e_trial <= energy + 1e-4 * t * slope + roundoff or t < 1e-12:
+                break
+            t *= 0.5
+        x, energy, grad, active = trial, e_trial, g_trial, a_trial
     raise RideInputError("initial", "no static equilibrium of the sled on its slippers was found; use initial: rest")

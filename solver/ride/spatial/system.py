@@ -63,6 +63,7 @@ class Contact:
     damping: float
     half_gap: float
     rail: int
+    station: float = 0.0  # the slipper's x: it reads the rail at X̄ + (station − the aft-most station)
 
     def row(self, n: int) -> np.ndarray:
         b = np.zeros(n)
@@ -115,11 +116,15 @@ def build_spatial_system(
     """Reduce ``model`` at the slippers and set up the contacts (every quantity in model units)."""
     boundary = tuple(BoundaryDof(s.name, s.grid, int(c)) for s in slippers for c in s.components)
     cb = reduce_at_slippers(model, boundary, n_modes, use_case_spc=use_case_spc)
-    return spatial_system(cb, slippers, modal_damping=modal_damping)
+    stations = {s.name: float(model.xyz[model.grid_index[s.grid], 0]) for s in slippers}
+    return spatial_system(cb, slippers, stations, modal_damping=modal_damping)
 
 
-def spatial_system(cb: CraigBamptonModel, slippers: list[SlipperLaw], *, modal_damping=0.02) -> SpatialSystem:
-    """The equations of a Craig–Bampton model whose boundary is ``slippers``' components, in order."""
+def spatial_system(
+    cb: CraigBamptonModel, slippers: list[SlipperLaw], stations: dict[str, float], *, modal_damping=0.02
+) -> SpatialSystem:
+    """The equations of a Craig–Bampton model whose boundary is ``slippers``' components, in order;
+    ``stations``: each slipper's x."""
     names = [f"{b.slipper}.{_axis(b.component)}" for b in cb.boundary]
     rigid = iter(cb.rigid_motions)
     elastic_number = iter(range(1, cb.n_modes + 1))
@@ -141,7 +146,7 @@ def spatial_system(cb: CraigBamptonModel, slippers: list[SlipperLaw], *, modal_d
         mass=cb.mass[sub],
         damping=np.diag(modal[keep]),
         stiffness=cb.stiffness[sub],
-        contacts=tuple(c for s in slippers for c in _contacts(s, index)),
+        contacts=tuple(c for s in slippers for c in _contacts(s, index, stations[s.name])),
         slippers=tuple(slippers),
         gravity_force=cb.translation_inertia[keep, 2],
         downtrack_inertia=cb.translation_inertia[keep, 0],
@@ -157,18 +162,18 @@ def _axis(component: int) -> str:
     return {2: "y", 3: "z", 4: "rx"}[component]
 
 
-def _contacts(s: SlipperLaw, index: dict[str, int]) -> list[Contact]:
+def _contacts(s: SlipperLaw, index: dict[str, int], x: float) -> list[Contact]:
     z = index[f"{s.name}.z"]
     out = []
     if s.pad_width > 0:
         roll = index[f"{s.name}.rx"]
         for side in (-0.5, 0.5):
             out.append(Contact(s.name, VERTICAL, z, roll, side * s.pad_width, 0.5 * s.vertical_stiffness,
-                               0.5 * s.vertical_damping, 0.5 * s.vertical_gap, s.rail))  # fmt: skip
+                               0.5 * s.vertical_damping, 0.5 * s.vertical_gap, s.rail, x))  # fmt: skip
     else:
         out.append(Contact(s.name, VERTICAL, z, -1, 0.0, s.vertical_stiffness, s.vertical_damping,
-                           0.5 * s.vertical_gap, s.rail))  # fmt: skip
+                           0.5 * s.vertical_gap, s.rail, x))  # fmt: skip
     if s.lateral_stiffness > 0:
         out.append(Contact(s.name, LATERAL, index[f"{s.name}.y"], -1, 0.0, s.lateral_stiffness, s.lateral_damping,
-                           0.5 * s.lateral_gap, s.rail))  # fmt: skip
+                           0.5 * s.lateral_gap, s.rail, x))  # fmt: skip
     return out

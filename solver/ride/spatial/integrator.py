@@ -1,0 +1,116 @@
+"""SLEDYNE's integrator for the 3-D ride: AB4 predictor, AM4 corrector (PECE), started by RK4.
+
+The same scheme and step as the planar ride (``solver.ride.integrators.sledyne``, whose AB4/AM4
+and RK4 stages it uses): h = Δ/(steps_per_station·v), contact states decided from r at every
+evaluation. What all lanes share at each half step — X̄, v, a and the load vector f(t) — is
+tabulated once per ride (``schedule``); each contact's rail segment is copied when it moves on.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from solver.ride.buffers import private_zeros
+from solver.ride.integrators.sledyne import correct, predict, rk4_combine, rk4_stage
+from solver.ride.spatial.kernel import RAIL_ROWS, WS_ROWS, contact_segments, evaluate, fill_moved_rails, observe, record
+
+_jit = njit(cache=True, nogil=True, _nrt=False)
+
+S_X, S_V, S_A = range(3)  # schedule columns: X̄, v, a at t0 + i·h/2
+
+
+class Work(NamedTuple):
+    """Per-batch scratch (each on cache lines of its own: batches run in threads)."""
+
+    f: np.ndarray  # (4, 2n·VL) the last four derivatives
+    yp: np.ndarray
+    fp: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    rails: np.ndarray  # (3·C·VL)
+    ws: np.ndarray  # (5·C·VL)
+    acc: np.ndarray  # (n·VL)
+    segment: np.ndarray  # (C,) int
+    fraction: np.ndarray  # (C,)
+    last: np.ndarray  # (C,) int: the segment ``rails`` holds
+    load: np.ndarray  # (n,)
+    per_slipper: np.ndarray  # (2·S,)
+
+    @classmethod
+    def zeros(cls, n: int, n_contacts: int, n_slippers: int, VL: int) -> Work:
+        flat = 2 * n * VL
+        return cls(
+            private_zeros((4, flat)), private_zeros(flat), private_zeros(flat), private_zeros(flat),
+            private_zeros(flat), private_zeros(flat), private_zeros(RAIL_ROWS * n_contacts * VL),
+            private_zeros(WS_ROWS * n_contacts * VL), private_zeros(n * VL),
+            private_zeros(n_contacts, dtype=np.int64), private_zeros(n_contacts),
+            private_zeros(n_contacts, dtype=np.int64), private_zeros(n), private_zeros(2 * n_slippers),
+        )  # fmt: skip
+
+
+@_jit
+def _at(i, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag):
+    """Shared values at half step i: segments, fractions, the rails, f(t) = load_g − a·load_a; returns v."""
+    contact_segments(sched[i, S_X], contacts, inv_spacing, prof.shape[1], work.segment, work.fraction)
+    fill_moved_rails(prof, contacts, work.segment, inv_spacing, work.last, work.rails, tag)
+    a = sched[i, S_A]
+    for j in range(work.load.shape[0]):
+        work.load[j] = load_g[j] - a * load_a[j]
+    return sched[i, S_V]
+
+
+@_jit
+def _rk4_start(y, fn, step, h, sched, load_g, load_a, prof, contacts, inv_spacing, mats, work, tag):
+    """One classical RK4 step (y in place) over half steps 2(step−1) … 2·step."""
+    yp, k2, k3, k4 = work.yp, work.k2, work.k3, work.k4
+    v = _at(2 * step - 1, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    rk4_stage(yp, y, fn, 0.5 * h)
+    evaluate(yp, k2, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
+    rk4_stage(yp, y, k2, 0.5 * h)
+    evaluate(yp, k3, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
+    v = _at(2 * step, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    rk4_stage(yp, y, k3, h)
+    evaluate(yp, k4, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
+    rk4_combine(y, fn, k2, k3, k4, h)
+
+
+@_jit
+def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
+               inv_spacing, bound, work, obs, peak, peak_acc, status, div, hist_t, hist_y, hist_c):  # fmt: skip
+    """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``, observing
+    each step and recording every ``every``-th. Returns the steps taken (fewer if every lane diverged)."""
+    VL = len(tag)
+    fh, ws = work.f, work.ws
+    work.last[:] = -1
+    diverged = 0
+    v = _at(0, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    evaluate(y, fh[0], work.rails, ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, True)
+    diverged += observe(t0, 0.0, y, fh[0], ws, tag, contacts, slipper_of, lateral, bound, obs, work.per_slipper,
+                        peak, peak_acc, status, div)  # fmt: skip
+    if every > 0:
+        record(0, t0, sched[0, S_X], y, fh[0], ws, tag, hist_t, hist_y, hist_c)
+    c = h / 24.0
+    for step in range(1, n_steps + 1):
+        t1 = t0 + step * h
+        fn, fnew = fh[(step - 1) % 4], fh[step % 4]
+        if step <= 3:
+            _rk4_start(y, fn, step, h, sched, load_g, load_a, prof, contacts, inv_spacing, mats, work, tag)
+        else:
+            v = _at(2 * step, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+            predict(work.yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
+            evaluate(work.yp, work.fp, work.rails, ws, work.acc, tag, v, work.fraction, work.load, contacts, mats,
+                     False)  # fmt: skip
+            correct(y, work.fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
+        v = sched[2 * step, S_V]
+        evaluate(y, fnew, work.rails, ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, True)
+        diverged += observe(t1, h, y, fnew, ws, tag, contacts, slipper_of, lateral, bound, obs, work.per_slipper,
+                            peak, peak_acc, status, div)  # fmt: skip
+        if diverged == VL:
+            return step
+        if every > 0 and step % every == 0:
+            record(step // every, t1, sched[2 * step, S_X], y, fnew, ws, tag, hist_t, hist_y, hist_c)
+    return n_steps

@@ -1,0 +1,353 @@
+"""The 3-D ride's driver: time, rails, the static start, lane batches and results.
+
+``simulate`` rides every realization of a profile with the compiled integrator
+(``integrator.ride_batch``) in batches of lanes run in threads (the compiled code releases the GIL),
+and returns a ``SpatialEnsembleResult``; ``ride`` is one realization with histories. Vertical
+contacts read their slipper's track of the profile (eq. 44); lateral contacts read the
+``<rail>.alignment`` track of their rail, or a straight rail where the profile has none.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.rail.profile import RAIL_OF_SLIPPER, RailProfile
+from solver.ride.buffers import private_zeros
+from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity
+from solver.ride.errors import RideDivergenceError, RideInputError
+from solver.ride.spatial.equations import external_load, static_state
+from solver.ride.spatial.integrator import Work, ride_batch
+from solver.ride.spatial.kernel import (
+    CONTACT_COLUMNS,
+    DIV_NONFINITE,
+    LATERAL_PEAK,
+    P_ABS,
+    P_SIGNED,
+    P_TIME,
+    RESULTANT_PEAK,
+    VERTICAL_PEAK,
+    WS_ROWS,
+)
+from solver.ride.spatial.linearized import engaged_matrices
+from solver.ride.spatial.system import LATERAL, SpatialSystem
+from solver.units import unit_system
+
+BATCH_LANES = 16
+PEAK_KINDS = ("vertical", "lateral", "resultant")
+
+
+@dataclass(frozen=True)
+class SpatialArrays:
+    """What the compiled code reads about the sled (``kernel``'s layouts)."""
+
+    contacts: np.ndarray  # (C, CONTACT_COLUMNS)
+    slipper_of: np.ndarray  # (C,) slipper index
+    lateral: np.ndarray  # (C,) 1 for a lateral contact
+    mats: tuple  # (S⁻¹, M_bq, K_bb, Λ, D)
+
+
+def spatial_arrays(system: SpatialSystem, tracks: list[int]) -> SpatialArrays:
+    nb = system.n_boundary
+    M, K = system.mass, system.stiffness
+    m_bq = np.ascontiguousarray(M[:nb, nb:])
+    s_inv = np.linalg.inv(M[:nb, :nb] - m_bq @ m_bq.T)
+    names = [s.name for s in system.slippers]
+    aft = min(c.station for c in system.contacts)
+    rows = [
+        (c.dof, c.roll_dof if c.roll_dof >= 0 else c.dof, c.lever, c.stiffness, c.damping, c.half_gap,
+         1.0 / c.stiffness if c.stiffness > 0 else 0.0, track, c.station - aft)
+        for c, track in zip(system.contacts, tracks, strict=True)
+    ]  # fmt: skip
+    contacts = np.ascontiguousarray(np.array(rows, dtype=float).reshape(-1, CONTACT_COLUMNS))
+    mats = (
+        np.ascontiguousarray(s_inv),
+        m_bq,
+        np.ascontiguousarray(K[:nb, :nb]),
+        np.ascontiguousarray(np.diag(K)[nb:]),
+        np.ascontiguousarray(np.diag(system.damping)[nb:]),
+    )
+    slipper_of = np.array([names.index(c.slipper) for c in system.contacts], dtype=np.int64)
+    lateral = np.array([c.direction == LATERAL for c in system.contacts], dtype=np.int64)
+    return SpatialArrays(contacts, slipper_of, lateral, mats)
+
+
+def contact_tracks(system: SpatialSystem, profile: RailProfile) -> tuple[np.ndarray, list[int], list[str]]:
+    """(heights with a straight track appended where needed, each contact's track, notes)."""
+    heights, tracks, notes = profile.heights, [], []
+    straight = None
+    for c in system.contacts:
+        if c.direction == LATERAL:
+            rail = _rail_name(system, c.slipper)
+            name = f"{rail}.alignment"
+            if name in profile.tracks:
+                tracks.append(profile.tracks.index(name))
+                continue
+            if straight is None:
+                straight = heights.shape[1]
+                heights = np.concatenate([heights, np.zeros_like(heights[:, :1])], axis=1)
+                notes.append("the profile has no alignment tracks: the rails are straight sideways")
+            tracks.append(straight)
+        else:
+            try:
+                tracks.append(profile.track_of(c.slipper))
+            except (KeyError, ValueError):
+                raise RideInputError(
+                    "profile", f"the profile has no track for slipper {c.slipper} (tracks {profile.tracks})"
+                ) from None
+    return np.ascontiguousarray(heights), tracks, notes
+
+
+def _rail_name(system: SpatialSystem, slipper: str) -> str:
+    law = next(s for s in system.slippers if s.name == slipper)
+    return ("right", "left")[law.rail] if slipper not in RAIL_OF_SLIPPER else RAIL_OF_SLIPPER[slipper]
+
+
+def schedule(velocity: Velocity, t0: float, h: float, n_steps: int) -> np.ndarray:
+    """(2·n_steps + 1, 3): X̄, v and a = dv/dt at every half step t0 + i·h/2."""
+    t = t0 + 0.5 * h * np.arange(2 * n_steps + 1)
+    times, values = np.asarray(velocity.times, float), np.asarray(velocity.values, float)
+    v = np.interp(t, times, values)
+    slopes = np.diff(values) / np.diff(times) if len(times) > 1 else np.zeros(0)
+    seg = np.searchsorted(times, t, side="right") - 1
+    inside = (seg >= 0) & (seg < len(times) - 1)
+    a = np.where(inside, slopes[np.clip(seg, 0, max(len(slopes) - 1, 0))] if len(slopes) else 0.0, 0.0)
+    return np.ascontiguousarray(np.column_stack([velocity.position(t), v, a]))
+
+
+@dataclass
+class SpatialHistory:
+    t: np.ndarray
+    X: np.ndarray
+    eta: np.ndarray
+    eta_dot: np.ndarray
+    eta_ddot: np.ndarray
+    contacts: np.ndarray  # (samples, C, 5): spring, damper, total, state, rail
+
+
+@dataclass
+class SpatialEnsembleResult:
+    """Per realization: each slipper's peak vertical, lateral and resultant force, when, and η̈ then."""
+
+    system: SpatialSystem
+    slipper_names: list[str]
+    peak: np.ndarray  # (R, S, 3 kinds, 3): |F|, F, time
+    peak_acc: np.ndarray  # (R, S, 3 kinds, n)
+    impacts: np.ndarray  # (R, C)
+    contact_fraction: np.ndarray  # (R, C)
+    status: np.ndarray  # (R,)
+    divergence: list[str | None]
+    duration: float
+    step: float
+    n_steps: int
+    notes: list[str] = field(default_factory=list)
+
+    def peak_force(self, kind: str = "resultant") -> np.ndarray:
+        """(R, S) largest |F| of each slipper: ``vertical``, ``lateral`` or ``resultant``."""
+        return self.peak[:, :, PEAK_KINDS.index(kind), P_ABS]
+
+    def peak_signed(self, kind: str = "resultant") -> np.ndarray:
+        return self.peak[:, :, PEAK_KINDS.index(kind), P_SIGNED]
+
+    def peak_time(self, kind: str = "resultant") -> np.ndarray:
+        return self.peak[:, :, PEAK_KINDS.index(kind), P_TIME]
+
+    def peak_accelerations(self, kind: str = "resultant") -> np.ndarray:
+        """(R, S, n) η̈ at each slipper's peak."""
+        return self.peak_acc[:, :, PEAK_KINDS.index(kind)]
+
+
+def rigid_summary(system: SpatialSystem, eta: np.ndarray) -> np.ndarray:
+    """(…, 5) y, z, roll, pitch, yaw of the cg: least squares of u_b on the rigid motions' u_b."""
+    nb = system.n_boundary
+    R = system.rigid_coordinates[:nb, 1:]
+    return np.linalg.lstsq(R, np.moveaxis(eta[..., :nb], -1, 0).reshape(nb, -1), rcond=None)[0].T.reshape(
+        *eta.shape[:-1], 5
+    )
+
+
+def simulate(
+    system: SpatialSystem,
+    profile: RailProfile,
+    *,
+    velocity: Velocity | float,
+    duration: float,
+    gravity: bool = True,
+    steps_per_station: float = 10.0,
+    initial="static",
+    history_every: int = 0,
+    divergence_bound: float | None = None,
+    threads: int | None = None,
+    lanes: int | None = None,
+) -> tuple[SpatialEnsembleResult, list[SpatialHistory] | None]:
+    """Ride every realization of ``profile`` (model units throughout)."""
+    velocity = velocity if isinstance(velocity, Velocity) else Velocity.constant(float(velocity))
+    if not duration > 0:
+        raise RideInputError("duration", f"must be positive, got {duration}")
+    if not np.all(np.asarray(velocity.values) > 0):
+        raise RideInputError("velocity", "the downtrack speed must be positive throughout")
+    if not steps_per_station > 0:
+        raise RideInputError("integrator.steps_per_station", f"must be positive, got {steps_per_station}")
+    units = unit_system(system.units)
+    h = profile.spacing / (steps_per_station * velocity.maximum)
+    n_steps = max(1, math.ceil(duration / h - 1e-9))
+    _check_step(system, h)
+    heights, tracks, notes = contact_tracks(system, profile)
+    arrays = spatial_arrays(system, tracks)
+    _check_covers(profile, velocity, arrays, n_steps * h, units.length)
+    sched = schedule(velocity, 0.0, h, n_steps)
+    g = units.gravity if gravity else 0.0
+    load_g = np.ascontiguousarray(external_load(system, gravity=g))
+    load_a = np.ascontiguousarray(system.downtrack_inertia)
+    y0 = _initial(system, heights, arrays, sched, load_g - sched[0, 2] * load_a, profile.spacing, initial)
+    bound = float(divergence_bound) if divergence_bound is not None else units.length_per_foot
+    every = int(history_every)
+    VL = int(lanes) if lanes else (1 if heights.shape[0] == 1 else BATCH_LANES)
+    run = _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps, every, bound, profile, VL)
+    starts = range(0, heights.shape[0], VL)
+    workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
+    if workers == 1:
+        parts = [run(a) for a in starts]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            parts = list(pool.map(run, starts))
+    return _assemble(system, parts, heights.shape[0], duration, h, n_steps, every, notes, bound)
+
+
+def _check_step(system: SpatialSystem, h: float) -> None:
+    """PECE is stable for h·|λ| ≤ the limit: |λ| of the linearized ride with every contact engaged."""
+    C, K = engaged_matrices(system)
+    n = system.n_dof
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(system.mass, K), -np.linalg.solve(system.mass, C)]])
+    top = float(np.abs(np.linalg.eigvals(A)).max())
+    if h * top > PECE_STABILITY_LIMIT:
+        raise RideInputError(
+            "integrator.steps_per_station",
+            f"the step h = {h:.4g} s is too long for the stiffest root |λ| = {top:.4g} 1/s of the sled on its "
+            f"slippers (h·|λ| must stay ≤ {PECE_STABILITY_LIMIT}, h ≤ {PECE_STABILITY_LIMIT / top:.4g} s): "
+            "raise steps_per_station or retain fewer modes",
+        )
+
+
+def _check_covers(profile, velocity, arrays, t_end, unit) -> None:
+    ahead = float(arrays.contacts[:, 8].max())
+    x1 = float(velocity.position(t_end)) + ahead
+    if x1 > profile.length * (1 + 1e-12):
+        raise RideInputError(
+            "profile", f"the profile covers {profile.length:g} {unit} of track but the run needs {x1:g} {unit}"
+        )
+
+
+def _rails_at(heights, arrays, X, spacing) -> tuple[np.ndarray, np.ndarray]:
+    """(R, C) rail value and slope under each contact at aft position X (eq. 44)."""
+    pos = (X + arrays.contacts[:, 8]) / spacing
+    i = np.clip(np.floor(pos + 1e-9).astype(int), 0, heights.shape[2] - 2)
+    frac = pos - i
+    tr = arrays.contacts[:, 7].astype(int)
+    y0, y1 = heights[:, tr, i], heights[:, tr, i + 1]
+    return y0 + (y1 - y0) * frac, (y1 - y0) / spacing
+
+
+def _initial(system, heights, arrays, sched, load, spacing, initial) -> np.ndarray:
+    """(R, 2n): ``"static"`` (at rest on the rails), ``"rest"`` (η = 0) or explicit (η, η̇) values."""
+    R, n = heights.shape[0], system.n_dof
+    y0 = np.zeros((R, 2 * n))
+    if not isinstance(initial, str):
+        given = np.asarray(initial, dtype=float)
+        if given.shape[-1] != 2 * n:
+            raise RideInputError(
+                "initial", f"an explicit initial state needs 2n = {2 * n} values, got {given.shape[-1]}"
+            )
+        y0[:] = given
+        return y0
+    if initial == "rest":
+        return y0
+    if initial != "static":
+        raise RideInputError("initial", f"must be 'static', 'rest' or explicit values, got {initial!r}")
+    rail, _ = _rails_at(heights, arrays, sched[0, 0], spacing)
+    y0[:, :n] = static_state(system, rail, load)
+    return y0
+
+
+def _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps, every, bound, profile, VL):
+    n, C, S = system.n_dof, len(system.contacts), len(system.slippers)
+    R = heights.shape[0]
+    n_samples = n_steps // every + 1 if every > 0 else 0
+    inv_spacing = 1.0 / profile.spacing
+
+    def run(a):
+        index = np.arange(a, a + VL)
+        real = np.where(index < R, index, a)
+        prof = np.ascontiguousarray(np.moveaxis(heights[real], 0, -1))  # (tracks, stations, VL)
+        y = private_zeros(2 * n * VL)
+        y[:] = y0[real].T.reshape(-1)
+        out = dict(
+            obs=private_zeros(3 * C * VL), peak=private_zeros((S, 3, 3, VL)), peak_acc=private_zeros((S, 3, n, VL)),
+            status=private_zeros(VL, dtype=np.int64), div=private_zeros((4, VL)), hist_t=np.zeros((n_samples, 2)),
+            hist_y=np.zeros((n_samples, 3 * n, VL)), hist_c=np.zeros((n_samples, C, WS_ROWS, VL)),
+        )  # fmt: skip
+        taken = ride_batch(y, prof, (0,) * VL, 0.0, h, n_steps, every, sched, load_g, load_a, arrays.contacts,
+                           arrays.slipper_of, arrays.lateral, arrays.mats, inv_spacing, bound,
+                           Work.zeros(n, C, S, VL), out["obs"], out["peak"], out["peak_acc"], out["status"],
+                           out["div"], out["hist_t"], out["hist_y"], out["hist_c"])  # fmt: skip
+        out["rows"] = taken // every + 1 if every > 0 else 0
+        return np.where(index < R, index, -1), out
+
+    return run
+
+
+def _assemble(system, parts, R, duration, h, n_steps, every, notes, bound):
+    n, C, S = system.n_dof, len(system.contacts), len(system.slippers)
+    peak, peak_acc = np.zeros((R, S, 3, 3)), np.zeros((R, S, 3, n))
+    impacts, contact = np.zeros((R, C), dtype=np.int64), np.zeros((R, C))
+    status, div = np.zeros(R, dtype=np.int64), np.zeros((R, 4))
+    histories = [None] * R if every > 0 else None
+    for index, out in parts:
+        obs = out["obs"].reshape(C, 3, -1)
+        for b, r in enumerate(index):
+            if r < 0:
+                continue
+            peak[r], peak_acc[r] = out["peak"][..., b], out["peak_acc"][..., b]
+            impacts[r], contact[r] = obs[:, 1, b].astype(np.int64), obs[:, 2, b] / (n_steps * h)
+            status[r], div[r] = out["status"][b], out["div"][:, b]
+            if histories is not None:
+                rows = out["rows"]
+                hy = out["hist_y"][:rows, :, b]
+                histories[r] = SpatialHistory(out["hist_t"][:rows, 0].copy(), out["hist_t"][:rows, 1].copy(),
+                                              hy[:, :n].copy(), hy[:, n : 2 * n].copy(), hy[:, 2 * n :].copy(),
+                                              out["hist_c"][:rows, :, :, b].copy())  # fmt: skip
+    messages = [_divergence_message(system, div[r], bound) if status[r] else None for r in range(R)]
+    names = [s.name for s in system.slippers]
+    ens = SpatialEnsembleResult(system, names, peak, peak_acc, impacts, contact, status, messages, duration, h,
+                                n_steps, list(system.notes) + notes)  # fmt: skip
+    return ens, histories
+
+
+def _divergence_message(system, row, bound) -> str:
+    t, kind, where, value = float(row[0]), int(row[1]), int(row[2]), float(row[3])
+    u = unit_system(system.units).length
+    if kind == DIV_NONFINITE:
+        return f"diverged at t = {t:.6g} s in the accelerations (not finite: NaN or overflow)"
+    c = system.contacts[where]
+    return (
+        f"diverged at t = {t:.6g} s in slipper {c.slipper} {c.direction} "
+        f"(deflection {value:.4g} {u} exceeds the {bound:g} {u} bound)"
+    )
+
+
+def ride(system: SpatialSystem, profile: RailProfile, *, realization: int = 0, history_every: int = 10, **kwargs):
+    """One realization with histories; raises ``RideDivergenceError`` where an ensemble only marks it."""
+    one = RailProfile(profile.kind, profile.spacing, profile.heights[realization : realization + 1], profile.tracks,
+                      profile.seeds[realization : realization + 1], profile.notes)  # fmt: skip
+    ens, hist = simulate(system, one, history_every=history_every, **kwargs)
+    if ens.status[0]:
+        message = ens.divergence[0]
+        raise RideDivergenceError(message, time=float(message.split("t = ")[1].split(" s")[0]), where=message)
+    return ens, hist[0] if hist else None
+
+
+__all__ = ["LATERAL_PEAK", "PEAK_KINDS", "RESULTANT_PEAK", "VERTICAL_PEAK", "ride", "rigid_summary", "simulate"]
