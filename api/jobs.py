@@ -14,14 +14,13 @@ import threading
 import time
 from datetime import UTC, datetime
 
-from api.queries import JobState, job_state
 from api.schemas import Job, JobLinks, Progress
 from api.settings import API_PREFIX
 from archive.identity import parse_document
 from archive.queue import publish_reduce
 from archive.records import RunStatus, StudyRecord, StudyStatus
 from archive.reduce import RESULTS_TABLE, TABLES
-from archive.store import Archive
+from archive.store import Archive, StudyState
 
 _REDUCE_AGAIN_AFTER_S = 10.0  # a finished study still without tables this long gets its reduce step again
 _reduce_requested: dict[int, float] = {}
@@ -45,15 +44,15 @@ _KINDS = (TABLES, RESULTS_TABLE)  # the artifacts a job links to once they exist
 
 def job_of(archive: Archive, study: StudyRecord, celery=None) -> Job:
     """The job of a study the caller holds."""
-    return _job(archive, job_state(archive, study.id, _KINDS, study=study), celery)
+    return _job(archive, archive.study_state(study.id, _KINDS, study=study), celery)
 
 
 def job_by_id(archive: Archive, study_id: int, celery=None) -> Job:
     """The job of study ``study_id``, study and progress read together (a status poll)."""
-    return _job(archive, job_state(archive, study_id, _KINDS), celery)
+    return _job(archive, archive.study_state(study_id, _KINDS), celery)
 
 
-def _job(archive: Archive, state: JobState, celery) -> Job:
+def _job(archive: Archive, state: StudyState, celery) -> Job:
     study, counts, done, kinds = state.study, state.counts, state.done, state.kinds
     reduced = TABLES in kinds
     status = job_status(study, reduced)

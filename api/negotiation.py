@@ -7,12 +7,14 @@ a request whose ``If-None-Match`` matches gets 304 without a body.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Sequence
 
 from fastapi import Request
 from fastapi.responses import Response
 
 from api.problems import Problem
+from archive.identity import json_safe
 
 MEDIA_TYPES = {
     "json": "application/json",
@@ -77,19 +79,5 @@ def immutable(
 
 
 def json_bytes(value) -> bytes:
-    """Compact JSON, NaN and ±inf written as null (JSON has neither)."""
-    import json
-
-    return json.dumps(_finite(value), separators=(",", ":"), allow_nan=False).encode()
-
-
-def _finite(value):
-    import math
-
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    """Compact JSON, NaN and ±inf written as null (JSON has neither; ``archive.identity.json_safe``)."""
+    return json.dumps(json_safe(value, "response"), separators=(",", ":"), allow_nan=False).encode()

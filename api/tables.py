@@ -38,7 +38,6 @@ class ApiKey(ApiBase):
 
 class IdempotencyKey(ApiBase):
     __tablename__ = "idempotency_keys"
-    __table_args__ = (UniqueConstraint("owner", "key", name="uq_idempotency_keys_owner_key"),)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     owner: Mapped[str] = mapped_column(String(200))
@@ -46,6 +45,8 @@ class IdempotencyKey(ApiBase):
     request_hash: Mapped[str] = mapped_column(HASH)
     study_id: Mapped[int] = mapped_column(Integer)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    # One remembered request per (owner, key): a repeated Idempotency-Key finds the first.
+    __table_args__ = (UniqueConstraint("owner", "key", name="uq_idempotency_keys_owner_key"),)
 
 
 def ensure(engine: Engine) -> None:

@@ -37,7 +37,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from archive.files import TEMP_PREFIX, fsync_file, publish, temporary_file
+from archive.files import TEMP_PREFIX, fsync_file, publish, remove_older, temporary_file
 
 MEDIA_TYPE = "application/x-hdf5"
 _SUFFIX = ".h5"
@@ -182,14 +182,7 @@ class ArrayStore:
 
     def remove_temporaries(self, older_than_s: float = 3600.0) -> int:
         """Delete temporary files left by writers that crashed; returns how many were removed."""
-        cutoff = time.time() - older_than_s
-        removed = 0
-        for temp in self.root.glob(f"*/{TEMP_PREFIX}*{_SUFFIX}"):
-            with contextlib.suppress(FileNotFoundError):
-                if temp.stat().st_mtime < cutoff:
-                    temp.unlink()
-                    removed += 1
-        return removed
+        return remove_older(self.root.glob(f"*/{TEMP_PREFIX}*{_SUFFIX}"), older_than_s)
 
 
 def _check_name(name: str) -> None:

@@ -3,7 +3,7 @@
 Write to a temporary name in the destination directory (same file system, so the rename is atomic),
 fsync the file, ``os.replace`` it onto its final name, fsync the directory (the new entry lives there).
 A reader sees the old state or the complete new file, never a part; a crash leaves at worst a temporary
-file, which no final name points to.
+file, which no final name points to (``remove_older`` clears those).
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
-from collections.abc import Iterator
+import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 TEMP_PREFIX = ".tmp-"
@@ -43,3 +44,16 @@ def publish(temp: Path, final: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def remove_older(paths: Iterable[Path], older_than_s: float) -> int:
+    """Delete the files among ``paths`` last modified over ``older_than_s`` ago (crashed writers'
+    temporaries); returns how many were removed."""
+    cutoff = time.time() - older_than_s
+    removed = 0
+    for temp in paths:
+        with contextlib.suppress(FileNotFoundError):
+            if temp.stat().st_mtime < cutoff:
+                temp.unlink()
+                removed += 1
+    return removed

@@ -7,13 +7,13 @@ written by accident. Times are timezone-aware UTC.
 from __future__ import annotations
 
 import enum
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any, Generic, TypeVar
 
 from archive.identity import canonical_json, content_hash
+from archive.inputs import run_inputs
 
 T = TypeVar("T")
 
@@ -56,12 +56,7 @@ class RunKey:
         return {name: value if isinstance(value, str) else canonical_json(value) for name, value in self.inputs.items()}
 
     def identity(self) -> dict[str, Any]:
-        values = {}
-        for name, text in self.documents().items():
-            try:
-                values[name] = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise ValueError(f"run input {name!r} is not JSON text: {exc}") from None
+        values = run_inputs(self.documents())
         seed = {
             "entropy": None if self.seed_entropy is None else str(int(self.seed_entropy)),
             "spawn_key": [int(k) for k in self.spawn_key],

@@ -1,12 +1,11 @@
 """The archive's API: :class:`Archive`, one method per thing a runner, worker, API or viewer does.
 
-Lifecycle of a run (DESIGN.md §10; the database is the source of truth, not the queue)::
-
-    create_study ──> queued ──claim_run/claim_next──> running ──complete_run──> succeeded
-                       ^                                 │  └──fail_run──────> failed
-                       └──── reap_stale (attempt < max) ─┤
-                                                         ├── reap_stale (attempt ≥ max) ──> failed
-    cancel_study: queued ──> canceled;  running ──(its next heartbeat)──> canceled
+This module is the facade (``from archive.store import Archive, NotFoundError, …``); the ideas
+behind it have modules of their own: the run state machine (``archive.lifecycle``), artifacts and
+study tables (``archive.artifacts``), pagination (``archive.pagination``), row mappers
+(``archive.rows``), a status poll's read (``archive.progress``), the errors (``archive.errors``).
+Here: opening the archive, its sessions, models, studies and runs (docs/design.md §10; the database
+is the source of truth, not the queue).
 
 * **Identity and caching.** A run is the content hash of its inputs and seed (:class:`RunKey`). A study
   that asks for a computation the archive already holds links the existing run; a succeeded one is a
@@ -35,35 +34,34 @@ Times are the writers' UTC clocks; hosts are assumed NTP-synchronized, far bette
 
 from __future__ import annotations
 
-import base64
-import binascii
 import contextlib
-import json
-import math
 import os
-import time
-import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
-from sqlalchemy import Select, and_, exists, func, insert, select, update
+from sqlalchemy import String, cast, delete, exists, insert, select, update
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session, aliased
+from sqlalchemy.orm import Session
 
-from archive import db
-from archive.arrays import MEDIA_TYPE as HDF5_MEDIA_TYPE
-from archive.arrays import ArrayStore, pause_point
-from archive.files import TEMP_PREFIX, fsync_file, publish, temporary_file
-from archive.identity import canonical_json, content_hash, document_hash, document_text, sha256_hex
-from archive.provenance import machine, software_versions
+from archive import db, pagination
+from archive.arrays import ArrayStore
+from archive.artifacts import PARQUET_MEDIA_TYPE, STUDY_TABLE, Artifacts
+from archive.errors import ArchiveError, ModelInUseError, NotFoundError, RunConflictError
+from archive.identity import content_hash, document_hash, document_text, json_safe
+from archive.lifecycle import (
+    PENDING,
+    RUN_ARRAYS,
+    ReapResult,
+    RunLifecycle,
+    locked,
+    needed_by_live_study,
+    progress,
+    refresh_studies,
+)
+from archive.progress import StudyState, run_positions, study_state
 from archive.records import (
-    ArtifactRecord,
     CaseRecord,
     ModelRecord,
     Page,
@@ -74,37 +72,29 @@ from archive.records import (
     StudyRun,
     StudyStatus,
 )
+from archive.references import model_ref
+from archive.rows import case_record, model_record, run_record, study_record
 from archive.settings import ArchiveSettings
-from archive.summary_table import TableRow, build_study_table
 from archive.tables import Artifact, Case, Model, Run, Study, StudyRunLink
 
-PARQUET_MEDIA_TYPE = "application/vnd.apache.parquet"
-RUN_ARRAYS = "run-arrays"  # artifact kind of the arrays a run's completion stores
-STUDY_TABLE = "study-table"  # artifact kind of a study's Parquet summary table
+__all__ = [
+    "PARQUET_MEDIA_TYPE",
+    "RUN_ARRAYS",
+    "STUDY_TABLE",
+    "Archive",
+    "ArchiveError",
+    "ModelInUseError",
+    "NotFoundError",
+    "ReapResult",
+    "RunConflictError",
+    "StudyState",
+]
+
 _CHUNK = 500  # ids per IN (…) list: far below SQLite's bound-parameter limit
-_PENDING = (RunStatus.QUEUED, RunStatus.RUNNING)
 _FINISHED_STUDY = (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELED)
 
 
-class ArchiveError(RuntimeError):
-    """Something the archive refuses to do."""
-
-
-class NotFoundError(ArchiveError, LookupError):
-    """No model, study, run or artifact with that id or content hash."""
-
-
-class RunConflictError(ArchiveError):
-    """A succeeded run was completed again with a different summary or arrays."""
-
-
-@dataclass(frozen=True)
-class ReapResult:
-    requeued: tuple[int, ...]  # run ids queued again: publish their tasks anew
-    failed: tuple[int, ...]  # run ids failed for good (attempt bound reached)
-
-
-class Archive:
+class Archive(RunLifecycle, Artifacts):
     """The result archive: metadata database + content-addressed array files + Parquet tables."""
 
     def __init__(self, settings: ArchiveSettings, *, clock: Callable[[], datetime] | None = None):
@@ -155,10 +145,6 @@ class Archive:
         with Session(self._writer, expire_on_commit=False) as session, session.begin():
             yield session
 
-    def _locked(self, stmt: Select, session: Session, **kw) -> Select:
-        """Row locks where the database has them (PostgreSQL); SQLite's write lock already covers it."""
-        return stmt.with_for_update(**kw) if session.bind.dialect.name == "postgresql" else stmt
-
     # --- models --------------------------------------------------------------------------------------
 
     def put_model(
@@ -174,27 +160,35 @@ class Archive:
         text = document_text(document)
         digest = document_hash(text, format)
 
+        columns = dict(content_hash=digest, format=format, title=title, units=units, document=text, owner=owner)
+
         def create(session: Session) -> Model:
-            row = Model(
-                content_hash=digest,
-                format=format,
-                title=title,
-                units=units,
-                document=text,
-                created_at=self.clock(),
-                owner=owner,
-            )
+            row = Model(**columns, created_at=self.clock())
             session.add(row)
             return row
 
-        return _model_record(self._get_or_create(Model, digest, create))
+        return model_record(self._get_or_create(Model, digest, create))
 
     def get_model(self, key: int | str) -> ModelRecord:
         with self._read() as s:
-            return _model_record(self._one(s, Model, key))
+            return model_record(self._one(s, Model, key))
 
     def list_models(self, *, cursor: str | None = None, limit: int = 100) -> Page[ModelRecord]:
-        return self._page(select(Model), Model.id, _model_record, "models", {}, cursor, limit)
+        return self._page(select(Model), Model.id, model_record, "models", {}, cursor, limit)
+
+    def delete_model(self, model_id: int) -> None:
+        """Delete a model while no run names it (``ModelInUseError`` otherwise: their re-rides,
+        histories and load cases need it). Its cached modes go with it; their files stay
+        (content-addressed, possibly shared)."""
+        with self._write() as s:
+            digest = s.scalar(select(Model.content_hash).where(Model.id == model_id))
+            if digest is None:
+                raise NotFoundError(f"no model {model_id}")
+            named = cast(Run.inputs, String).like(f"%{model_ref(digest)}%")
+            if s.scalar(select(exists().where(named))):
+                raise ModelInUseError(f"runs of a study name model {digest}")
+            s.execute(delete(Artifact).where(Artifact.model_id == model_id))
+            s.execute(delete(Model).where(Model.id == model_id))
 
     # --- studies -------------------------------------------------------------------------------------
 
@@ -215,7 +209,7 @@ class Archive:
         """
         text = document_text(spec_document)
         digest = document_hash(text, spec_format)
-        parameters = [_json_safe(dict(c), f"cases[{i}]", nonfinite_as_null=False) for i, c in enumerate(cases)]
+        parameters = [json_safe(dict(c), f"cases[{i}]", nonfinite_as_null=False) for i, c in enumerate(cases)]
         case_hashes = [content_hash(p) for p in parameters]
         seen: set[tuple[int, int]] = set()
         for key in runs:
@@ -281,7 +275,7 @@ class Archive:
                         for key, h in zip(runs, run_hashes, strict=True)
                     ],
                 )
-            self._refresh_studies(session, [study.id])  # all cache hits: the study is already done
+            refresh_studies(session, self.clock(), [study.id])  # all cache hits: the study is already done
             return study
 
         row = self._get_or_create(Study, digest, create)
@@ -294,7 +288,7 @@ class Archive:
         retry = []
         for chunk in _chunks(hashes):
             for run_id, h, status in session.execute(
-                self._locked(select(Run.id, Run.content_hash, Run.status).where(Run.content_hash.in_(chunk)), session)
+                locked(select(Run.id, Run.content_hash, Run.status).where(Run.content_hash.in_(chunk)), session)
             ):
                 ids[h] = run_id
                 if status in (RunStatus.FAILED, RunStatus.CANCELED):
@@ -329,18 +323,28 @@ class Archive:
     def list_cases(self, study_id: int) -> list[CaseRecord]:
         with self._read() as s:
             rows = s.scalars(select(Case).where(Case.study_id == study_id).order_by(Case.index))
-            return [CaseRecord(r.id, r.study_id, r.index, r.parameters, r.content_hash) for r in rows]
+            return [case_record(r) for r in rows]
 
     def study_progress(self, study_id: int) -> dict[str, int]:
         """How many of the study's runs are in each status (every status present, zeros included)."""
         with self._read() as s:
-            return {status.value: n for status, n in _progress(s, study_id).items()}
+            return {status.value: n for status, n in progress(s, study_id).items()}
+
+    def study_state(self, study_id: int, kinds: Sequence[str], *, study: StudyRecord | None = None) -> StudyState:
+        """A status poll's whole read (``archive.progress.study_state``)."""
+        self._check_process()
+        return study_state(self.engine, study_id, kinds, study)
+
+    def run_positions(self, study_id: int, run_ids: Sequence[int]) -> dict[int, tuple[int, int]]:
+        """run id → (case index, first realization) in this study (a run may serve several studies)."""
+        with self._read() as s:
+            return run_positions(s, study_id, run_ids)
 
     def cancel_study(self, study_id: int) -> StudyRecord:
         """Cancel a study: its queued runs (unless another live study needs them) are canceled now, its
         running runs at their next heartbeat. A finished study is left as it is."""
         with self._write() as s:
-            study = s.scalars(self._locked(select(Study).where(Study.id == study_id), s)).one_or_none()
+            study = s.scalars(locked(select(Study).where(Study.id == study_id), s)).one_or_none()
             if study is None:
                 raise NotFoundError(f"no study {study_id}")
             if study.status not in _FINISHED_STUDY:
@@ -351,7 +355,7 @@ class Archive:
                 mine = select(StudyRunLink.run_id).where(StudyRunLink.study_id == study_id)
                 s.execute(
                     update(Run)
-                    .where(Run.status == RunStatus.QUEUED.value, Run.id.in_(mine), ~_needed_by_live_study())
+                    .where(Run.status == RunStatus.QUEUED.value, Run.id.in_(mine), ~needed_by_live_study())
                     .values(status=RunStatus.CANCELED.value, finished_at=now)
                     .execution_options(synchronize_session=False)
                 )
@@ -362,7 +366,7 @@ class Archive:
 
         After an interruption this is what a resumed runner has to do (run ``reap_stale`` first, so that
         runs left ``running`` by a dead process are queued again)."""
-        return self._study_runs(study_id, statuses=_PENDING)
+        return self._study_runs(study_id, statuses=PENDING)
 
     def study_runs(self, study_id: int, *, status: RunStatus | str | None = None) -> list[StudyRun]:
         """All the study's runs (or those in one status), in case and realization order."""
@@ -379,13 +383,13 @@ class Archive:
         if statuses is not None:
             stmt = stmt.where(Run.status.in_([s.value for s in statuses]))
         with self._read() as s:
-            return [StudyRun(sid, ci, re, _run_record(run)) for sid, ci, re, run in s.execute(stmt)]
+            return [StudyRun(sid, ci, re, run_record(run)) for sid, ci, re, run in s.execute(stmt)]
 
     # --- runs ----------------------------------------------------------------------------------------
 
     def get_run(self, key: int | str) -> RunRecord:
         with self._read() as s:
-            return _run_record(self._one(s, Run, key))
+            return run_record(self._one(s, Run, key))
 
     def list_runs(
         self,
@@ -401,317 +405,7 @@ class Archive:
         if status is not None:
             stmt = stmt.where(Run.status == RunStatus(status).value)
         filters = {"study_id": study_id, "status": status}
-        return self._page(stmt, Run.id, _run_record, "runs", filters, cursor, limit)
-
-    def claim_run(self, run_id: int, worker: str) -> RunRecord | None:
-        """Take a queued run for ``worker`` (attempt += 1); None if it is not queued — already running
-        elsewhere, succeeded, failed or canceled — so a redelivered task simply returns."""
-        with self._write() as s:
-            if not self._claim(s, run_id, worker):
-                if s.get(Run, run_id) is None:
-                    raise NotFoundError(f"no run {run_id}")
-                return None
-            return _run_record(s.get(Run, run_id))
-
-    def claim_next(self, worker: str, *, study_id: int | None = None) -> RunRecord | None:
-        """Take the oldest queued run (of one study, or any); None when nothing is queued."""
-        while True:
-            with self._write() as s:
-                stmt = select(Run.id).where(Run.status == RunStatus.QUEUED.value).order_by(Run.id).limit(1)
-                if study_id is not None:
-                    stmt = stmt.where(Run.id.in_(select(StudyRunLink.run_id).where(StudyRunLink.study_id == study_id)))
-                run_id = s.scalar(self._locked(stmt, s, skip_locked=True))
-                if run_id is None:
-                    return None
-                if self._claim(s, run_id, worker):
-                    return _run_record(s.get(Run, run_id))
-
-    def _claim(self, s: Session, run_id: int, worker: str) -> bool:
-        now = self.clock()
-        claimed = s.execute(
-            update(Run)
-            .where(Run.id == run_id, Run.status == RunStatus.QUEUED.value)
-            .values(
-                status=RunStatus.RUNNING.value,
-                attempt=Run.attempt + 1,
-                worker=worker,
-                started_at=now,
-                heartbeat_at=now,
-                finished_at=None,
-            )
-            .execution_options(synchronize_session=False)
-        ).rowcount
-        if claimed:
-            self._refresh_studies(s, _studies_of(s, run_id))
-        return bool(claimed)
-
-    def heartbeat(self, run_id: int, worker: str) -> bool:
-        """Record that ``worker`` is alive on the run; False means stop working on it (canceled,
-        reaped as stale, or claimed by another worker since)."""
-        with self._write() as s:
-            alive = s.execute(
-                update(Run)
-                .where(Run.id == run_id, Run.status == RunStatus.RUNNING.value, Run.worker == worker)
-                .values(heartbeat_at=self.clock())
-                .execution_options(synchronize_session=False)
-            ).rowcount
-            if not alive:
-                return False
-            links = s.scalar(select(func.count()).select_from(StudyRunLink).where(StudyRunLink.run_id == run_id))
-            live = s.scalar(
-                select(func.count())
-                .select_from(StudyRunLink)
-                .join(Study, Study.id == StudyRunLink.study_id)
-                .where(StudyRunLink.run_id == run_id, Study.status != StudyStatus.CANCELED.value)
-            )
-            if links and not live:
-                s.execute(
-                    update(Run)
-                    .where(Run.id == run_id)
-                    .values(status=RunStatus.CANCELED.value, finished_at=self.clock())
-                    .execution_options(synchronize_session=False)
-                )
-                return False
-            return True
-
-    def complete_run(
-        self,
-        run_id: int,
-        summary: Mapping[str, Any],
-        arrays: Mapping[str, np.ndarray] | None = None,
-        provenance: Mapping[str, Any] | None = None,
-    ) -> RunRecord:
-        """Store a run's result: the arrays file first (atomic, content-addressed), then the run row
-        and its artifact row in one transaction. A result is accepted from any state but succeeded (a
-        late result from a worker thought lost is still a valid result)."""
-        summary_json = _json_safe(dict(summary), "summary")
-        stored = self.arrays.put(arrays) if arrays else None
-        arrays_hash = None if stored is None else stored.content_hash
-        pause_point("arrays-written")
-        with self._write() as s:
-            run = s.scalars(self._locked(select(Run).where(Run.id == run_id), s)).one_or_none()
-            if run is None:
-                raise NotFoundError(f"no run {run_id}")
-            if run.status == RunStatus.SUCCEEDED:
-                if run.arrays_hash == arrays_hash and canonical_json(run.summary) == canonical_json(summary_json):
-                    return _run_record(run)
-                raise RunConflictError(f"run {run_id} already succeeded with a different result")
-            now = self.clock()
-            extra = _json_safe(dict(provenance or {}), "provenance")
-            run.status = RunStatus.SUCCEEDED.value
-            run.summary = summary_json
-            run.arrays_hash = arrays_hash
-            run.error = None
-            run.finished_at = now
-            run.provenance = {
-                **extra,
-                "software": {**software_versions(), **extra.get("software", {})},
-                "machine": machine(),
-                "worker": run.worker,
-                "attempt": run.attempt,
-            }
-            if stored is not None:
-                s.add(
-                    Artifact(
-                        content_hash=stored.content_hash,
-                        kind=RUN_ARRAYS,
-                        path=stored.path,
-                        size=stored.size,
-                        media_type=HDF5_MEDIA_TYPE,
-                        run_id=run_id,
-                        created_at=now,
-                    )
-                )
-            s.flush()
-            pause_point("run-row-written")  # the transaction is written but not committed
-            self._refresh_studies(s, _studies_of(s, run_id))
-            return _run_record(run)
-
-    def fail_run(self, run_id: int, error: BaseException | Mapping[str, Any] | str) -> RunRecord:
-        """Mark a run failed with its error (an exception, a problem-like mapping, or a message).
-        A succeeded run stays succeeded: a late failure report of a duplicate must not erase a result."""
-        error_json = _error_json(error)
-        with self._write() as s:
-            run = s.scalars(self._locked(select(Run).where(Run.id == run_id), s)).one_or_none()
-            if run is None:
-                raise NotFoundError(f"no run {run_id}")
-            if run.status != RunStatus.SUCCEEDED:
-                run.status = RunStatus.FAILED.value
-                run.error = error_json
-                run.finished_at = self.clock()
-                s.flush()
-                self._refresh_studies(s, _studies_of(s, run_id))
-            return _run_record(run)
-
-    def reap_stale(self, older_than_s: float, max_attempts: int) -> ReapResult:
-        """Running runs whose last heartbeat is older than ``older_than_s``: queued again, or failed
-        once they have had ``max_attempts`` attempts (a run that kills its worker every time must not
-        loop forever — the Celery docs' warning about ``task_reject_on_worker_lost``)."""
-        now = self.clock()
-        cutoff = now - timedelta(seconds=older_than_s)
-        stale = and_(Run.status == RunStatus.RUNNING.value, Run.heartbeat_at < cutoff)
-        requeued: list[int] = []
-        failed: list[int] = []
-        with self._write() as s:
-            for run_id, attempt, worker in s.execute(
-                self._locked(select(Run.id, Run.attempt, Run.worker).where(stale).order_by(Run.id), s)
-            ):
-                lost = {
-                    "type": "stale-heartbeat",
-                    "title": "worker lost",
-                    "detail": f"no heartbeat from {worker} for over {older_than_s:g} s (attempt {attempt})",
-                    "worker": worker,
-                    "attempt": attempt,
-                }
-                if attempt >= max_attempts:
-                    outcome, values = failed, dict(status=RunStatus.FAILED.value, finished_at=now, error=lost)
-                else:
-                    outcome, values = requeued, dict(status=RunStatus.QUEUED.value, worker=None, error=lost)
-                # Conditional on still being stale: a heartbeat that just arrived keeps the run.
-                if self._transition(s, run_id, stale, values):
-                    outcome.append(run_id)
-            studies = sorted({sid for run_id in failed for sid in _studies_of(s, run_id)})
-            self._refresh_studies(s, studies)
-        return ReapResult(tuple(requeued), tuple(failed))
-
-    def _transition(self, s: Session, run_id: int, condition, values: dict) -> bool:
-        stmt = update(Run).where(Run.id == run_id, condition).values(**values)
-        return bool(s.execute(stmt.execution_options(synchronize_session=False)).rowcount)
-
-    # --- artifacts -----------------------------------------------------------------------------------
-
-    def attach_arrays(
-        self,
-        arrays: Mapping[str, np.ndarray],
-        kind: str,
-        *,
-        run_id: int | None = None,
-        model_id: int | None = None,
-        study_id: int | None = None,
-    ) -> ArtifactRecord:
-        """Store arrays that belong to a model (mode shapes), a study or a run, beyond a run's own
-        result (idempotent: the same content, kind and owner is one file and one row)."""
-        if sum(x is not None for x in (run_id, model_id, study_id)) != 1:
-            raise ValueError("an artifact belongs to exactly one of run_id, model_id, study_id")
-        stored = self.arrays.put(arrays)
-        return self._register_artifact(
-            stored.content_hash, kind, stored.path, stored.size, HDF5_MEDIA_TYPE, run_id, model_id, study_id
-        )
-
-    def _register_artifact(self, digest, kind, path, size, media_type, run_id, model_id, study_id) -> ArtifactRecord:
-        with self._write() as s:
-            row = s.scalars(
-                select(Artifact).where(
-                    Artifact.content_hash == digest,
-                    Artifact.kind == kind,
-                    Artifact.run_id.is_(None) if run_id is None else Artifact.run_id == run_id,
-                    Artifact.model_id.is_(None) if model_id is None else Artifact.model_id == model_id,
-                    Artifact.study_id.is_(None) if study_id is None else Artifact.study_id == study_id,
-                )
-            ).first()
-            if row is None:
-                row = Artifact(
-                    content_hash=digest,
-                    kind=kind,
-                    path=path,
-                    size=size,
-                    media_type=media_type,
-                    run_id=run_id,
-                    model_id=model_id,
-                    study_id=study_id,
-                    created_at=self.clock(),
-                )
-                s.add(row)
-                s.flush()
-            return _artifact_record(row)
-
-    def remove_temporaries(self, older_than_s: float = 3600.0) -> int:
-        """Delete temporary files that crashed writers left in the array and table directories."""
-        removed = self.arrays.remove_temporaries(older_than_s)
-        cutoff = time.time() - older_than_s
-        for temp in self.table_dir.glob(f"{TEMP_PREFIX}*"):
-            with contextlib.suppress(FileNotFoundError):
-                if temp.stat().st_mtime < cutoff:
-                    temp.unlink()
-                    removed += 1
-        return removed
-
-    def artifact_path(self, artifact: ArtifactRecord) -> Path:
-        """Where an artifact's file is on this machine (paths are stored relative to their store)."""
-        root = self.table_dir if artifact.media_type == PARQUET_MEDIA_TYPE else self.arrays.root
-        return root / artifact.path
-
-    def list_artifacts(
-        self,
-        *,
-        run_id: int | None = None,
-        model_id: int | None = None,
-        study_id: int | None = None,
-        kind: str | None = None,
-        cursor: str | None = None,
-        limit: int = 100,
-    ) -> Page[ArtifactRecord]:
-        stmt = select(Artifact)
-        filters = {"run_id": run_id, "model_id": model_id, "study_id": study_id, "kind": kind}
-        for column, value in (
-            (Artifact.run_id, run_id),
-            (Artifact.model_id, model_id),
-            (Artifact.study_id, study_id),
-            (Artifact.kind, kind),
-        ):
-            if value is not None:
-                stmt = stmt.where(column == value)
-        return self._page(stmt, Artifact.id, _artifact_record, "artifacts", filters, cursor, limit)
-
-    # --- study tables --------------------------------------------------------------------------------
-
-    def study_table(self, study_id: int) -> pa.Table:
-        """The study's runs as an Arrow table, one row per (case, realization) (see summary_table)."""
-        stmt = (
-            select(
-                StudyRunLink.study_id,
-                Case.index,
-                StudyRunLink.realization,
-                Run.id,
-                Run.content_hash,
-                Run.status,
-                Run.attempt,
-                Run.worker,
-                Run.seed_entropy,
-                Run.spawn_key,
-                Run.arrays_hash,
-                Run.started_at,
-                Run.finished_at,
-                Run.error,
-                Case.parameters,
-                Run.summary,
-            )
-            .join(Case, Case.id == StudyRunLink.case_id)
-            .join(Run, Run.id == StudyRunLink.run_id)
-            .where(StudyRunLink.study_id == study_id)
-            .order_by(Case.index, StudyRunLink.realization)
-        )
-        with self._read() as s:
-            if s.get(Study, study_id) is None:
-                raise NotFoundError(f"no study {study_id}")
-            rows = [TableRow(*row) for row in s.execute(stmt)]
-        return build_study_table(rows)
-
-    def write_parquet(self, study_id: int, table: pa.Table | None = None, *, kind: str = STUDY_TABLE) -> Path:
-        """Write a study table as Parquet, content-addressed (``<table dir>/<hash[:2]>/<hash>.parquet``,
-        temp file + fsync + rename) and registered as the study's artifact of ``kind``; returns its
-        path. The table defaults to the run summaries (``study_table``); a caller with a richer
-        per-realization table passes it. New content is a new file, unchanged content the same one."""
-        table = self.study_table(study_id) if table is None else table
-        with temporary_file(self.table_dir, ".parquet") as temp:
-            pq.write_table(table, temp, compression="zstd")
-            fsync_file(temp)
-            digest = sha256_hex(temp.read_bytes())
-            relative = f"{digest[:2]}/{digest}.parquet"
-            final = self.table_dir / relative
-            publish(temp, final)
-        self._register_artifact(digest, kind, relative, final.stat().st_size, PARQUET_MEDIA_TYPE, None, None, study_id)
-        return final
+        return self._page(stmt, Run.id, run_record, "runs", filters, cursor, limit)
 
     # --- shared machinery ----------------------------------------------------------------------------
 
@@ -737,192 +431,10 @@ class Archive:
                 continue
         raise ArchiveError(f"could not create or find {table.__tablename__} {digest}")
 
-    def _refresh_studies(self, s: Session, study_ids: Sequence[int]) -> None:
-        """Recompute the status of studies after their runs changed. The study row is locked first
-        (ascending ids: one lock order), so of two runs finishing at once the second sees the first.
-        Existence checks first: the full count by status is paid only when the study may be done."""
-        now = self.clock()
-        for study_id in sorted(set(study_ids)):
-            study = s.scalars(self._locked(select(Study).where(Study.id == study_id), s)).one()
-            if study.status == StudyStatus.CANCELED:
-                continue
-            if _any_run(s, study_id, Run.status.in_([st.value for st in _PENDING])):
-                if study.status != StudyStatus.RUNNING and _any_run(s, study_id, Run.status != RunStatus.QUEUED.value):
-                    study.status = StudyStatus.RUNNING.value
-                    study.started_at = study.started_at or now
-                    study.finished_at = None
-                    study.error = None
-                continue
-            counts = _progress(s, study_id)
-            lost = counts[RunStatus.FAILED] + counts[RunStatus.CANCELED]
-            study.status = (StudyStatus.FAILED if lost else StudyStatus.SUCCEEDED).value
-            study.finished_at = now
-            study.started_at = study.started_at or now
-            study.error = {"failed_runs": counts[RunStatus.FAILED]} if lost else None
-
     def _page(self, stmt, id_column, to_record, listing: str, filters: dict, cursor: str | None, limit: int) -> Page:
-        if not 1 <= limit <= 1000:
-            raise ValueError("limit must be 1 … 1000")
-        fingerprint = content_hash({"listing": listing, "filters": {k: _plain(v) for k, v in filters.items()}})[:16]
-        if cursor is not None:
-            stmt = stmt.where(id_column > _decode_cursor(cursor, fingerprint))
-        with self._read() as s:
-            rows = list(s.scalars(stmt.order_by(id_column).limit(limit + 1)))
-        more = len(rows) > limit
-        rows = rows[:limit]
-        next_cursor = _encode_cursor(rows[-1].id, fingerprint) if more else None
-        return Page([to_record(r) for r in rows], next_cursor)
-
-
-# --- helpers -------------------------------------------------------------------------------------------
-
-
-def _studies_of(s: Session, run_id: int) -> list[int]:
-    return list(s.scalars(select(StudyRunLink.study_id).where(StudyRunLink.run_id == run_id).distinct()))
-
-
-def _needed_by_live_study():
-    """A run still belongs to a study that is not canceled (so canceling one study must not stop it)."""
-    other = aliased(StudyRunLink)
-    return exists(
-        select(other.id)
-        .join(Study, Study.id == other.study_id)
-        .where(other.run_id == Run.id, Study.status != StudyStatus.CANCELED.value)
-    )
-
-
-def _any_run(s: Session, study_id: int, condition) -> bool:
-    """Whether any run of the study meets the condition (stops at the first)."""
-    return bool(
-        s.scalar(
-            select(
-                exists(
-                    select(StudyRunLink.id)
-                    .join(Run, Run.id == StudyRunLink.run_id)
-                    .where(StudyRunLink.study_id == study_id, condition)
-                )
-            )
-        )
-    )
-
-
-def _progress(s: Session, study_id: int) -> dict[RunStatus, int]:
-    counts = dict.fromkeys(RunStatus, 0)
-    for status, n in s.execute(
-        select(Run.status, func.count())
-        .join(StudyRunLink, StudyRunLink.run_id == Run.id)
-        .where(StudyRunLink.study_id == study_id)
-        .group_by(Run.status)
-    ):
-        counts[RunStatus(status)] = n
-    return counts
+        return pagination.page(self._read, stmt, id_column, to_record, listing, filters, cursor, limit)
 
 
 def _chunks(items: Sequence, size: int = _CHUNK) -> Iterator[Sequence]:
     for i in range(0, len(items), size):
         yield items[i : i + size]
-
-
-def _plain(value: Any) -> Any:
-    return value.value if isinstance(value, RunStatus | StudyStatus) else value
-
-
-def _encode_cursor(after_id: int, fingerprint: str) -> str:
-    raw = json.dumps({"a": after_id, "f": fingerprint}, separators=(",", ":")).encode()
-    return base64.urlsafe_b64encode(raw).decode().rstrip("=")
-
-
-def _decode_cursor(cursor: str, fingerprint: str) -> int:
-    try:
-        data = json.loads(base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)))
-        after, found = int(data["a"]), data["f"]
-    except (ValueError, KeyError, TypeError, binascii.Error):
-        raise ValueError("not a cursor of this archive") from None
-    if found != fingerprint:
-        raise ValueError("the cursor belongs to a different listing or filter")
-    return after
-
-
-def _json_safe(value: Any, where: str, *, nonfinite_as_null: bool = True) -> Any:
-    """Plain JSON values, numpy scalars and arrays unwrapped. NaN and ±inf are written as None in
-    results (a diverged run's peak), refused in inputs (``nonfinite_as_null=False``)."""
-    kw = {"nonfinite_as_null": nonfinite_as_null}
-    if isinstance(value, Mapping):
-        return {str(k): _json_safe(v, f"{where}.{k}", **kw) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
-    if isinstance(value, np.ndarray):
-        return _json_safe(value.tolist(), where, **kw)
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float):
-        if math.isfinite(value):
-            return value
-        if nonfinite_as_null:
-            return None
-        raise ValueError(f"{where}: {value} is not a JSON number")
-    if value is None or isinstance(value, bool | int | str):
-        return value
-    raise TypeError(f"{where}: {type(value).__name__} is not a JSON value")
-
-
-def _error_json(error: BaseException | Mapping[str, Any] | str) -> dict:
-    if isinstance(error, BaseException):
-        return {
-            "type": f"{type(error).__module__}.{type(error).__qualname__}",
-            "title": type(error).__name__,
-            "detail": str(error),
-            "traceback": "".join(traceback.format_exception(error)),
-        }
-    if isinstance(error, Mapping):
-        return _json_safe(dict(error), "error")
-    return {"title": "run failed", "detail": str(error)}
-
-
-def _model_record(r: Model) -> ModelRecord:
-    return ModelRecord(r.id, r.content_hash, r.format, r.title, r.units, r.document, r.created_at, r.owner)
-
-
-def study_record(r: Study) -> StudyRecord:
-    return StudyRecord(
-        id=r.id,
-        content_hash=r.content_hash,
-        title=r.title,
-        spec=r.spec,
-        spec_format=r.spec_format,
-        status=StudyStatus(r.status),
-        n_cases=r.n_cases,
-        n_runs=r.n_runs,
-        created_at=r.created_at,
-        started_at=r.started_at,
-        finished_at=r.finished_at,
-        error=r.error,
-        owner=r.owner,
-    )
-
-
-def _run_record(r: Run) -> RunRecord:
-    return RunRecord(
-        id=r.id,
-        content_hash=r.content_hash,
-        status=RunStatus(r.status),
-        attempt=r.attempt,
-        worker=r.worker,
-        seed_entropy=None if r.seed_entropy is None else int(r.seed_entropy),
-        spawn_key=tuple(r.spawn_key or ()),
-        inputs=dict(r.inputs or {}),
-        summary=r.summary,
-        provenance=r.provenance,
-        error=r.error,
-        arrays_hash=r.arrays_hash,
-        created_at=r.created_at,
-        started_at=r.started_at,
-        heartbeat_at=r.heartbeat_at,
-        finished_at=r.finished_at,
-    )
-
-
-def _artifact_record(r: Artifact) -> ArtifactRecord:
-    return ArtifactRecord(
-        r.id, r.content_hash, r.kind, r.path, r.size, r.media_type, r.run_id, r.model_id, r.study_id, r.created_at
-    )

@@ -11,7 +11,7 @@ a test holds the two together (autogenerate finds no difference).
                 runs are shared: a study that asks for a computation already made reuses its run
     artifacts   files (content hash, kind, path, size, media type) and what they belong to
 
-Times are stored in UTC (``UTCDateTime``). JSON columns hold plain JSON (no NaN: see ``store._json_safe``).
+Times are stored in UTC (``UTCDateTime``). JSON columns hold plain JSON (no NaN: see ``identity.json_safe``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Helpers shared by the subcommands: loading a model with user-facing errors, JSON output."""
+"""Helpers shared by the subcommands: a model file's arguments, loading it with user-facing errors,
+JSON output."""
 
 from __future__ import annotations
 
@@ -7,6 +8,18 @@ import sys
 from pathlib import Path
 
 from cli.main import UserError
+
+
+def add_model_command(sub, name: str, summary: str, run, option: str, **option_kw) -> None:
+    """A subcommand on one model file: ``MODEL``, its own ``option``, ``--json``, ``--skip-unsupported``."""
+    p = sub.add_parser(name, help=summary)
+    p.add_argument("model", help="a .bdf/.dat/.inp/.nas deck or a native .yaml/.json model")
+    p.add_argument(option, **option_kw)
+    p.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
+    p.add_argument(
+        "--skip-unsupported", action="store_true", help="skip unsupported cards (reported) instead of failing"
+    )
+    p.set_defaults(run=run)
 
 
 def load_structural_model(path: str, *, skip_unsupported: bool = False):

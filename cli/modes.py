@@ -4,28 +4,23 @@ from __future__ import annotations
 
 import sys
 
-from cli.common import load_structural_model, model_notes, print_json
+from cli.common import add_model_command, load_structural_model, model_notes, print_json
 from cli.main import UserError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("modes", help="normal modes of a model (NASTRAN deck or native YAML/JSON)")
-    p.add_argument("model", help="a .bdf/.dat/.inp/.nas deck or a native .yaml/.json model")
-    p.add_argument("--modes", type=int, default=None, help="number of modes (default: the deck's METHOD, else 10)")
-    p.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
-    p.add_argument(
-        "--skip-unsupported", action="store_true", help="skip unsupported cards (reported) instead of failing"
-    )
-    p.set_defaults(run=run)
+    summary = "normal modes of a model (NASTRAN deck or native YAML/JSON)"
+    modes_help = "number of modes (default: the deck's METHOD, else 10)"
+    add_model_command(sub, "modes", summary, run, "--modes", type=int, default=None, help=modes_help)
 
 
 def run(args) -> int:
+    if args.modes is not None and args.modes < 1:
+        raise UserError("--modes must be at least 1")
     from solver.fe.errors import ModelError
     from solver.fe.modal import solve_modes
     from solver.fe.participation import direction_fractions, mode_kinds
 
-    if args.modes is not None and args.modes < 1:
-        raise UserError("--modes must be at least 1")
     model = load_structural_model(args.model, skip_unsupported=args.skip_unsupported)
     try:
         result = solve_modes(model, args.modes)

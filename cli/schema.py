@@ -8,13 +8,13 @@ import sys
 
 from cli.main import UserError
 
-# name -> (module, class): each document type registers here once it exists.
+# name -> "module:class": each document type registers here once it exists.
 SCHEMAS = {
-    "model": ("solver.fe.model", "StructuralModel"),
-    "modal-model": ("solver.modal_model", "ModalModel"),
-    "ride": ("solver.ride.spec", "RideSpec"),
-    "profile": ("solver.rail.spec", "ProfileSpec"),
-    "study": ("solver.study.spec", "StudySpec"),
+    "model": "solver.fe.model:StructuralModel",
+    "modal-model": "solver.modal_model:ModalModel",
+    "ride": "solver.ride.spec:RideSpec",
+    "profile": "solver.rail.spec:ProfileSpec",
+    "study": "solver.study.spec:StudySpec",
 }
 
 
@@ -25,7 +25,7 @@ def register(sub) -> None:
 
 
 def _load(name: str) -> type | None:
-    module, cls = SCHEMAS[name]
+    module, cls = SCHEMAS[name].split(":")
     try:
         return getattr(importlib.import_module(module), cls)
     except ModuleNotFoundError as exc:

@@ -6,19 +6,14 @@ import sys
 
 import numpy as np
 
-from cli.common import load_structural_model, model_notes, print_json
+from cli.common import add_model_command, load_structural_model, model_notes, print_json
 from cli.main import UserError
 
 
 def register(sub) -> None:
-    p = sub.add_parser("static", help="static displacements and strain energy under the deck's LOAD set")
-    p.add_argument("model", help="a .bdf/.dat/.inp/.nas deck or a native .yaml/.json model")
-    p.add_argument("--load", type=int, default=None, help="load set id (default: case control LOAD =)")
-    p.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
-    p.add_argument(
-        "--skip-unsupported", action="store_true", help="skip unsupported cards (reported) instead of failing"
-    )
-    p.set_defaults(run=run)
+    summary = "static displacements and strain energy under the deck's LOAD set"
+    load_help = "load set id (default: case control LOAD =)"
+    add_model_command(sub, "static", summary, run, "--load", type=int, default=None, help=load_help)
 
 
 def run(args) -> int:

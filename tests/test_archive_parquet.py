@@ -7,26 +7,11 @@ from sqlalchemy import bindparam, update
 
 from archive import RunKey
 from archive.store import PARQUET_MEDIA_TYPE
-from archive.summary_table import TableRow, build_study_table
+from archive.summary_table import FIXED_SCHEMA, TableRow, build_study_table
 from archive.tables import Run
 
-FIXED = [
-    ("study_id", pa.int64()),
-    ("case_index", pa.int32()),
-    ("realization", pa.int32()),
-    ("run_id", pa.int64()),
-    ("run_hash", pa.string()),
-    ("status", pa.string()),
-    ("attempt", pa.int32()),
-    ("worker", pa.string()),
-    ("seed_entropy", pa.string()),
-    ("spawn_key", pa.list_(pa.int64())),
-    ("arrays_hash", pa.string()),
-    ("started_at", pa.timestamp("us", tz="UTC")),
-    ("finished_at", pa.timestamp("us", tz="UTC")),
-    ("duration_s", pa.float64()),
-    ("error", pa.string()),
-]
+# The columns every study table starts with, as the module documents them (its FIXED_SCHEMA).
+FIXED = [(f.name, f.type) for f in FIXED_SCHEMA]
 
 
 def thesis_like_study(archive, n_realizations=3):

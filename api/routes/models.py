@@ -16,19 +16,18 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from api import queries
 from api.deps import ArchiveDep, Reader, SettingsDep, Writer
 from api.documents import DECK_TYPES, YAML_TYPES, decode, media_type, read_body, read_model
 from api.modes import modal_model_modes, modes
 from api.negotiation import IMMUTABLE, choose, immutable, json_bytes
 from api.pagination import Cursor, Limit, fetch, link_next
-from api.problems import Problem, invalid_field, not_found, responses
+from api.problems import Problem, conflict, invalid_field, not_found, responses
 from api.schemas import ModelLinks, Page, SledModel
 from api.settings import API_PREFIX
 from archive.identity import document_hash
 from archive.records import ModelRecord
 from archive.references import model_ref
-from archive.store import Archive, NotFoundError
+from archive.store import Archive, ModelInUseError, NotFoundError
 from solver.fe.io import model_format
 
 router = APIRouter(prefix="/models", tags=["models"])
@@ -205,7 +204,13 @@ def get_model_document(request: Request, _: Reader, archive: ArchiveDep, model_i
 @router.delete("/{model_id}", status_code=204, response_class=Response, responses=responses(401, 403, 404, 409, 422))
 def delete_model(caller: Writer, archive: ArchiveDep, model_id: ModelId) -> Response:
     """Delete a model you uploaded, unless a study's runs still name it (409)."""
-    queries.delete_model(archive, resolve(archive, model_id), caller.owner)
+    record = resolve(archive, model_id)
+    if record.owner != caller.owner:
+        raise Problem(403, "Forbidden", "only the model's owner may delete it", kind="forbidden")
+    try:
+        archive.delete_model(record.id)
+    except ModelInUseError:
+        raise conflict("Model in use", "runs of a study name this model; it is kept for their results") from None
     return Response(status_code=204)
 
 

@@ -11,11 +11,11 @@ from __future__ import annotations
 import io
 import json
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 import pyarrow as pa
-from fastapi import APIRouter, Path, Query, Request
+from fastapi import APIRouter, Depends, Path, Query, Request
 
 from api import replay
 from api.deps import ArchiveDep, Reader, ResourceId, SettingsDep
@@ -143,15 +143,27 @@ def get_realizations(
 _REALIZATION = "/cases/{case}/realizations/{realization}"
 
 
+class Realization(NamedTuple):
+    study_id: int
+    case: int
+    realization: int
+
+
+async def _realization(study_id: ResourceId, case: CaseIndex, realization: RealizationIndex) -> Realization:
+    """The path's study, case and realization, validated (a coroutine: no thread hop)."""
+    return Realization(study_id, case, realization)
+
+
+At = Annotated[Realization, Depends(_realization)]
+
+
 @router.get(f"{_REALIZATION}/history", responses=_content("json", "csv"))
 def get_history(
     request: Request,
     _: Reader,
     archive: ArchiveDep,
     settings: SettingsDep,
-    study_id: ResourceId,
-    case: CaseIndex,
-    realization: RealizationIndex,
+    at: At,
     every: Annotated[
         int | None,
         Query(ge=1, le=100_000, description="integration steps between samples (default: the spec's history.every)"),
@@ -167,6 +179,7 @@ def get_history(
     """Time histories of one realization (z, θ, q and their rates and accelerations; per slipper spring,
     damper and total force, contact state, rail height), re-ridden on first request and archived."""
     fmt = choose(request, ("json", "csv"), format)
+    study_id, case, realization = at
     where = replay.locate(archive, study_id, case, realization)
     every = every or replay.default_every(where)
     artifact = replay.history(archive, where, every, settings.max_history_samples)
@@ -211,9 +224,7 @@ def get_loads(
     request: Request,
     _: Reader,
     archive: ArchiveDep,
-    study_id: ResourceId,
-    case: CaseIndex,
-    realization: RealizationIndex,
+    at: At,
     format: Annotated[
         Literal["json", "nastran"] | None, Query(description="nastran: FORCE bulk data, one set per slipper")
     ] = None,
@@ -221,6 +232,7 @@ def get_loads(
     """Inertial load cases (eq. 41) of one realization: for each slipper, at its peak force, the
     d'Alembert load on every mass point, the acceleration vector, and Table 3's strain energy."""
     fmt = choose(request, ("json", "nastran"), format)
+    study_id, case, realization = at
     where = replay.locate(archive, study_id, case, realization)
     artifact = replay.inertial(archive, where)
     meta, a = replay.read_inertial(archive, artifact)
@@ -266,9 +278,7 @@ def get_deformations(
     request: Request,
     _: Reader,
     archive: ArchiveDep,
-    study_id: ResourceId,
-    case: CaseIndex,
-    realization: RealizationIndex,
+    at: At,
     slipper: Annotated[
         Literal["F1", "F2", "A1", "A2"] | None, Query(description="only this slipper's load case")
     ] = None,
@@ -277,6 +287,7 @@ def get_deformations(
     """The FE model's static response to each inertial load case, supported at the slippers: nodal
     displacements (basic T1…R3 per grid), support reactions and the total strain energy (Table 3)."""
     fmt = choose(request, ("json",), format)
+    study_id, case, realization = at
     where = replay.locate(archive, study_id, case, realization)
     artifact = replay.inertial(archive, where)
     meta, a = replay.read_inertial(archive, artifact)

@@ -26,7 +26,6 @@ from api.documents import decode, document_format, parse_document, read_body
 from api.jobs import job_of
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import invalid, invalid_field, not_found, responses, validation_errors
-from api.queries import run_positions
 from api.schemas import Case, Job, Page, Run, Study
 from api.settings import API_PREFIX
 from api.spec_checks import axis_fields, check_references, check_size
@@ -254,6 +253,6 @@ def list_runs(
     """The study's runs (chunks of realizations of a case): status, attempts, worker, times, errors."""
     get_record(archive, study_id)
     page = fetch(archive.list_runs, study_id=study_id, status=status, cursor=cursor, limit=limit)
-    positions = run_positions(archive, study_id, [r.id for r in page.items])
+    positions = archive.run_positions(study_id, [r.id for r in page.items])
     link_next(request, response, page.next_cursor)
     return Page[Run](items=[as_run(r, positions.get(r.id)) for r in page.items], next_cursor=page.next_cursor)
