@@ -1,4 +1,4 @@
-"""The bundled MX-forebody-configuration-A–like sled (examples/, DESIGN.md §9) against the thesis.
+"""The bundled MX-forebody-configuration-A–like sled (examples/, docs/design.md §9) against the thesis.
 
 Thesis §V: 53 nodes and 98 elements; four slippers (F1/A1 on the right rail); restrained against
 translation at the slipper supports, the first mode is ≈ 103 Hz and the sixth 212 Hz, modes 1, 2, 3
@@ -8,40 +8,37 @@ script writes, and reading it must give the model the script builds.
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from solver.fe.bdf.fields import parse_real
 from solver.fe.modal import solve_modes
 from solver.fe.participation import KIND_THRESHOLD, direction_fractions, mode_kinds
 
 ROOT = Path(__file__).resolve().parents[1]
 DECK = ROOT / "examples" / "mx_forebody_a.bdf"
 DOC = ROOT / "examples" / "mx_forebody_a.md"
+REBUILD = "run: .venv/bin/python examples/build_mx_forebody.py --doc"
 
-
-def _load_builder():
-    spec = importlib.util.spec_from_file_location("build_mx_forebody", ROOT / "examples" / "build_mx_forebody.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up by name
-    spec.loader.exec_module(module)
-    return module
-
-
-builder = _load_builder()
+sys.path.insert(0, str(ROOT / "examples"))  # the builder's package, as the build script finds it
+from mx_forebody.deck import deck_for  # noqa: E402
+from mx_forebody.design import GRAVITY, SledDesign, real_field  # noqa: E402
+from mx_forebody.layout import deck_data, slipper_grids  # noqa: E402
+from mx_forebody.native import build_model, gravity_forces  # noqa: E402
+from mx_forebody.report import DOC_BEGIN, DOC_END, doc_section, element_weights  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def design():
-    return builder.SledDesign()
+    return SledDesign()
 
 
 @pytest.fixture(scope="module")
 def model(design):
-    return builder.build_model(design)
+    return build_model(design)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +72,7 @@ def test_53_grids_and_98_structural_elements(model):
 
 
 def test_element_families_are_the_thesis_revised_model(design):
-    data = builder.deck_data(design)
+    data = deck_data(design)
     count = {
         name: sum(e.card == name for e in data.elements) for name in ("CQUAD1", "CSHEAR", "CROD", "CQUAD2", "CTRIA2")
     }
@@ -95,7 +92,7 @@ def test_sandwich_properties_follow_the_thesis_thicknesses(design):
 
 
 def test_four_slippers_at_floor_level_on_the_right_rails(model, design):
-    slippers = builder.slipper_grids(design)
+    slippers = slipper_grids(design)
     assert set(slippers) == {"F1", "F2", "A1", "A2"}
     xyz = {name: model.xyz[model.grid_index[g]] for name, g in slippers.items()}
     assert all(p[2] == 0.0 for p in xyz.values())  # floor mid-plane
@@ -139,7 +136,7 @@ def test_modes_are_clean(modes):
 def test_modal_model_for_the_ride(model, design):
     from solver.fe.modal_model import build_modal_model
 
-    modal, _ = build_modal_model(model, builder.slipper_grids(design), 6)
+    modal, _ = build_modal_model(model, slipper_grids(design), 6)
     assert np.allclose(modal.frequencies_hz, solve_modes(model).frequencies_hz, rtol=1e-9)
     phi = np.asarray(modal.phi)
     on_centre_line = np.abs(np.asarray(modal.lateral)) < 1e-9
@@ -153,10 +150,10 @@ def test_modal_model_for_the_ride(model, design):
 def test_weight_groups_add_up_to_the_lumped_masses(model, design):
     from solver.fe.assembly import assemble
 
-    data = builder.deck_data(design)
-    lumped = assemble(model).mass_diagonal_basic.reshape(-1, 6)[:, 2].sum() * builder.GRAVITY
-    assert sum(builder.element_weights(data).values()) == pytest.approx(lumped, rel=1e-9)
-    gravity = sum(f for _, f, *_ in builder.gravity_forces(model))
+    data = deck_data(design)
+    lumped = assemble(model).mass_diagonal_basic.reshape(-1, 6)[:, 2].sum() * GRAVITY
+    assert sum(element_weights(data).values()) == pytest.approx(lumped, rel=1e-9)
+    gravity = sum(f for _, f, *_ in gravity_forces(model))
     assert gravity == pytest.approx(lumped, rel=1e-5)  # FORCE magnitudes carry 8-column precision
 
 
@@ -164,7 +161,7 @@ def test_weight_groups_add_up_to_the_lumped_masses(model, design):
 
 
 def test_deck_on_disk_is_what_the_script_writes(design):
-    assert DECK.read_text() == builder.deck_for(design), "run: .venv/bin/python examples/build_mx_forebody.py --doc"
+    assert DECK.read_text() == deck_for(design), REBUILD
 
 
 def test_deck_is_small_field_nastran(design):
@@ -180,10 +177,10 @@ def test_deck_is_small_field_nastran(design):
 
 def test_real_fields_round_trip(design):
     for value in (10.5e6, 0.33, 2.590e-4, 0.1338808, 1.2345678e-5, -20.0, 154.0, 3.0e-9):
-        text = builder.real_field(value)
+        text = real_field(value)
         assert len(text) <= 7  # a blank column between adjacent fields
-        assert builder.real_field(builder.parse_real(text)) == text
-        assert builder.parse_real(text) == pytest.approx(value, rel=5e-4)  # 7 columns: 4 digits at worst
+        assert real_field(parse_real(text)) == text
+        assert parse_real(text) == pytest.approx(value, rel=5e-4)  # 7 columns: 4 digits at worst
 
 
 def test_deck_read_from_disk_equals_the_built_model(model):
@@ -207,6 +204,6 @@ def test_cli_modes_prints_the_six_frequencies(modes, capsys):
 
 def test_document_tables_are_current(design):
     text = DOC.read_text()
-    start = text.index(builder.DOC_BEGIN)
-    end = text.index(builder.DOC_END) + len(builder.DOC_END)
-    assert text[start:end] == builder.doc_section(design), "run: .venv/bin/python examples/build_mx_forebody.py --doc"
+    start = text.index(DOC_BEGIN)
+    end = text.index(DOC_END) + len(DOC_END)
+    assert text[start:end] == doc_section(design), REBUILD

@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Literal, TextIO
@@ -21,7 +22,7 @@ from typing import Literal, TextIO
 import numpy as np
 
 from solver.fe.bdf.cards.properties import BENDING_RATIO, TS_T
-from solver.fe.bdf.fields import parse_real
+from solver.fe.bdf.fields import LARGE, SMALL, parse_real
 from solver.fe.errors import ModelError
 from solver.fe.model import ShellProperty, StructuralModel
 
@@ -116,17 +117,42 @@ def _header(model: StructuralModel, title, solution, spc_set, load_id) -> list[s
 # ---------------------------------------------------------------- numbers
 
 
-def real16(x: float) -> str:
-    """The closest reading of ``x`` that fits 16 columns, in NASTRAN's real syntax."""
+def real_field(x: float, width: int = LARGE, *, compact: bool = False) -> str:
+    """The closest reading of ``x`` that fits ``width`` columns, in NASTRAN's real syntax.
+
+    By default Python's shortest repr when it fits (``3.0``, ``1.-5``), else the closest of the
+    exponent and fixed forms, the shorter on a tie. ``compact``, the style of a hand-written
+    small-field deck: no trailing zeros, no leading zero (``.33``, ``4.5+4``, ``0.``), and the
+    closer of the most precise fixed and exponent forms that fit, the shorter (then fixed) on a tie.
+    """
     if not math.isfinite(x):
         raise ModelError(f"cannot write the non-finite number {x!r} to a deck")
-    exact = _nastran_real(repr(float(x)))
-    if len(exact) <= 16:
-        return exact
-    candidates = [_nastran_real(f"{x:.{d}e}") for d in range(15, 0, -1)]
-    candidates += [f"{x:.{d}f}" for d in range(15, -1, -1)]
-    fitting = [c for c in candidates if len(c) <= 16 and "." in c]
-    return min(fitting, key=lambda c: (abs(parse_real(c) - x), len(c)))
+    if compact:
+        x += 0.0  # -0.0 is written 0.
+    else:
+        exact = _nastran_real(repr(float(x)))
+        if len(exact) <= width:
+            return exact
+    exponent = [_nastran_real(f"{x:.{d}e}") for d in range(width - 1, -1, -1)]
+    fixed = [f"{x:.{d}f}" for d in range(width - 1, -1, -1)]
+    if compact:
+        candidates = [c for form in (fixed, exponent) for c in _most_precise(map(_compact, form), width)]
+    else:  # as repr writes it: a digit after the point
+        candidates = [c for c in exponent + fixed if len(c) <= width and _DIGIT_AFTER_POINT.search(c)]
+    return min(candidates, key=lambda c: (abs(parse_real(c) - x), len(c)))
+
+
+def _most_precise(texts: Iterable[str], width: int) -> list[str]:
+    """The first of ``texts`` (most digits first) that fits ``width`` and has a point, if any does."""
+    return [c for c in texts if len(c) <= width and "." in c][:1]
+
+
+def real16(x: float) -> str:
+    """A large field's real: ``real_field(x, 16)``."""
+    return real_field(x, LARGE)
+
+
+_DIGIT_AFTER_POINT = re.compile(r"\.\d")
 
 
 def _nastran_real(text: str) -> str:
@@ -140,7 +166,22 @@ def _nastran_real(text: str) -> str:
     return f"{mantissa}{sign}{exponent.lstrip('+-').lstrip('0') or '0'}"
 
 
-def _field(value: Value) -> str:
+def _compact(text: str) -> str:
+    """``0.1180`` → ``.118``, ``1.050+7`` → ``1.05+7``: no trailing zeros, no leading zero."""
+    mantissa, exponent = _SPLIT_EXPONENT.fullmatch(text).groups()
+    if "." in mantissa:
+        mantissa = mantissa.rstrip("0")
+    sign = "-" if mantissa.startswith("-") else ""
+    body = mantissa.lstrip("-")
+    if body.startswith("0.") and len(body) > 2:
+        body = body[1:]
+    return sign + body + exponent
+
+
+_SPLIT_EXPONENT = re.compile(r"([+-]?[0-9.]*)((?:[+-][0-9]+)?)")
+
+
+def _field(value: Value, width: int = LARGE, compact: bool = False) -> str:
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -148,8 +189,30 @@ def _field(value: Value) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        return real16(value)
+        return real_field(value, width, compact=compact)
     return str(value)
+
+
+def small_field_card(name: str, values: Iterable[Value], label: str = "") -> list[str]:
+    """A small-field card image (UM §2.4.1): the name, up to eight 8-column data fields a line.
+
+    Reals are written compact in seven columns, so that a blank column keeps adjacent numbers apart
+    for the eye (``.13388082.0027`` is a valid pair of fields, but hard to read). A longer card goes on
+    over continuations ``+label1``, ``+label2``, … named in field 10 of the line before.
+    """
+    fields = [_field(v, SMALL - 1, compact=True) for v in values]
+    for text in fields:
+        if len(text) > SMALL:
+            raise ModelError(f"{name}: {text!r} does not fit an 8-column field")
+    rows = [fields[i : i + 8] for i in range(0, len(fields), 8)] or [[]]
+    lines = []
+    for i, row in enumerate(rows):
+        head = name if i == 0 else f"+{label}{i}"
+        line = f"{head:<8}" + "".join(f"{f:<8}" for f in row)
+        if i + 1 < len(rows):
+            line = f"{line:<72}+{label}{i + 1}"
+        lines.append(line.rstrip())
+    return lines
 
 
 # ---------------------------------------------------------------- cards
