@@ -16,33 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from solver.fe import model as fe
 from solver.fe.bdf import bdf_text, read_bdf, write_bdf
 from solver.fe.bdf.fields import parse_real
 from solver.fe.bdf.writer import real16
 from solver.fe.errors import ModelError
-from solver.fe.model import (
-    Bar,
-    BarProperty,
-    CaseControl,
-    ConcentratedMass,
-    CoordSystem,
-    EigenMethod,
-    Grid,
-    LoadCombination,
-    Material,
-    Params,
-    PointLoad,
-    Rod,
-    RodProperty,
-    ShearPanel,
-    ShearProperty,
-    Shell,
-    ShellProperty,
-    SpcEntry,
-    Spring,
-    SpringProperty,
-    StructuralModel,
-)
 
 REL = 5e-12
 PEERS = Path(os.environ.get("SLEDYNE_PEERS", Path(__file__).resolve().parent / "data" / "nastran95"))
@@ -84,53 +62,53 @@ def _rotation(rng) -> tuple:
     return tuple(tuple(float(v) for v in row) for row in q.T)
 
 
-def full_model() -> StructuralModel:
+def full_model() -> fe.StructuralModel:
     rng = np.random.default_rng(7)
 
     def r(scale: float = 1.0) -> float:
         return float(scale * rng.uniform(0.1, 1.0) * rng.choice([-1, 1]))
 
     coords = [
-        CoordSystem(id=1, kind="rectangular", origin=(r(100), r(100), r(100)), axes=_rotation(rng)),
-        CoordSystem(id=2, kind="cylindrical", origin=(r(), r(), r()), axes=_rotation(rng)),
-        CoordSystem(id=3, kind="spherical", origin=(0.0, 0.0, 0.0), axes=_rotation(rng)),
+        fe.CoordSystem(id=1, kind="rectangular", origin=(r(100), r(100), r(100)), axes=_rotation(rng)),
+        fe.CoordSystem(id=2, kind="cylindrical", origin=(r(), r(), r()), axes=_rotation(rng)),
+        fe.CoordSystem(id=3, kind="spherical", origin=(0.0, 0.0, 0.0), axes=_rotation(rng)),
     ]
-    grids = [Grid(id=i, xyz=(r(50), r(50), r(50)), cd=i % 4, ps="" if i % 3 else "456") for i in range(1, 9)]
+    grids = [fe.Grid(id=i, xyz=(r(50), r(50), r(50)), cd=i % 4, ps="" if i % 3 else "456") for i in range(1, 9)]
     materials = [
-        Material(id=1, E=7.1e10 * (1 + r(0.01)), G=2.6e10 * (1 + r(0.01)), nu=0.33 + r(0.01), rho=2.7e-9),
-        Material(id=2, E=1.04e7, G=4.0e6, rho=2.523e-4),
+        fe.Material(id=1, E=7.1e10 * (1 + r(0.01)), G=2.6e10 * (1 + r(0.01)), nu=0.33 + r(0.01), rho=2.7e-9),
+        fe.Material(id=2, E=1.04e7, G=4.0e6, rho=2.523e-4),
     ]
     shell_properties = [
-        ShellProperty(
+        fe.ShellProperty(
             id=10, mid1=1, t=0.144 + r(1e-3), mid2=1, bending_ratio=37.2 + r(), mid3=2, ts_t=0.93, nsm=r(1e-4) ** 2
         ),
-        ShellProperty(id=11, mid1=None, t=0.31, mid2=2, bending_ratio=1.0, mid3=None, ts_t=0.833333, nsm=0.0),
-        ShellProperty(id=12, mid1=2, t=0.16 + r(1e-3), mid2=None, nsm=1.5e-5),
-        ShellProperty(id=13, mid1=1, t=0.126, mid2=1, bending_ratio=89.4 + r(), mid3=2, ts_t=15.9, nsm=8.7e-6),
+        fe.ShellProperty(id=11, mid1=None, t=0.31, mid2=2, bending_ratio=1.0, mid3=None, ts_t=0.833333, nsm=0.0),
+        fe.ShellProperty(id=12, mid1=2, t=0.16 + r(1e-3), mid2=None, nsm=1.5e-5),
+        fe.ShellProperty(id=13, mid1=1, t=0.126, mid2=1, bending_ratio=89.4 + r(), mid3=2, ts_t=15.9, nsm=8.7e-6),
     ]
     shells = [
-        Shell(id=100, pid=10, kind="quad4", grids=(1, 2, 3, 4)),
-        Shell(id=106, pid=13, kind="quad1", grids=(1, 2, 3, 4)),
-        Shell(id=101, pid=11, kind="tria3", grids=(1, 2, 3)),
-        Shell(id=102, pid=12, kind="qdmem", grids=(5, 6, 7, 8)),
-        Shell(id=103, pid=12, kind="qdmem1", grids=(5, 6, 7, 8)),
-        Shell(id=104, pid=12, kind="qdmem2", grids=(5, 6, 7, 8)),
-        Shell(id=105, pid=12, kind="trmem", grids=(5, 6, 7)),
+        fe.Shell(id=100, pid=10, kind="quad4", grids=(1, 2, 3, 4)),
+        fe.Shell(id=106, pid=13, kind="quad1", grids=(1, 2, 3, 4)),
+        fe.Shell(id=101, pid=11, kind="tria3", grids=(1, 2, 3)),
+        fe.Shell(id=102, pid=12, kind="qdmem", grids=(5, 6, 7, 8)),
+        fe.Shell(id=103, pid=12, kind="qdmem1", grids=(5, 6, 7, 8)),
+        fe.Shell(id=104, pid=12, kind="qdmem2", grids=(5, 6, 7, 8)),
+        fe.Shell(id=105, pid=12, kind="trmem", grids=(5, 6, 7)),
     ]
-    return StructuralModel(
+    return fe.StructuralModel(
         title="ROUND TRIP OF EVERY ENTITY",
         units="mm-N-s",
         coords=coords,
         grids=grids,
         materials=materials,
-        rod_properties=[RodProperty(id=5, mid=1, A=r(2) ** 2, J=0.01, nsm=1e-3)],
-        bar_properties=[BarProperty(id=6, mid=1, A=1.5, I1=0.3, I2=0.2, I12=r(0.01), J=0.4, nsm=0.02, k1=0.85)],
-        shear_properties=[ShearProperty(id=7, mid=2, t=0.063 + r(1e-4), nsm=2e-6)],
+        rod_properties=[fe.RodProperty(id=5, mid=1, A=r(2) ** 2, J=0.01, nsm=1e-3)],
+        bar_properties=[fe.BarProperty(id=6, mid=1, A=1.5, I1=0.3, I2=0.2, I12=r(0.01), J=0.4, nsm=0.02, k1=0.85)],
+        shear_properties=[fe.ShearProperty(id=7, mid=2, t=0.063 + r(1e-4), nsm=2e-6)],
         shell_properties=shell_properties,
-        spring_properties=[SpringProperty(id=20, k=-1.25e5)],
-        rods=[Rod(id=1, pid=5, grids=(1, 5))],
+        spring_properties=[fe.SpringProperty(id=20, k=-1.25e5)],
+        rods=[fe.Rod(id=1, pid=5, grids=(1, 5))],
         bars=[
-            Bar(
+            fe.Bar(
                 id=2,
                 pid=6,
                 grids=(2, 6),
@@ -138,33 +116,33 @@ def full_model() -> StructuralModel:
                 offset_a=(r(0.1), 0.0, r(0.1)),
                 offset_b=(0.0, r(0.1), 0.0),
             ),
-            Bar(id=3, pid=6, grids=(3, 7), g0=8),
+            fe.Bar(id=3, pid=6, grids=(3, 7), g0=8),
         ],
-        shear_panels=[ShearPanel(id=4, pid=7, grids=(1, 2, 6, 5))],
+        shear_panels=[fe.ShearPanel(id=4, pid=7, grids=(1, 2, 6, 5))],
         shells=shells,
-        springs=[Spring(id=200, k=4.8e5 + r(), g1=1, c1=3, g2=5, c2=3), Spring(id=201, k=1.0e4, g1=8, c1=2)],
+        springs=[fe.Spring(id=200, k=4.8e5 + r(), g1=1, c1=3, g2=5, c2=3), fe.Spring(id=201, k=1.0e4, g1=8, c1=2)],
         masses=[
-            ConcentratedMass(id=300, grid=1, mass=0.25 + r(0.01), inertia=(1.0, -0.1, 2.0, 0.05, r(0.1), 3.0)),
-            ConcentratedMass(id=301, grid=2, mass=10.0, cid=-1, offset=(r(10), r(10), r(10))),
-            ConcentratedMass(id=302, grid=3, mass=1.0e-3, cid=1, offset=(0.5, 0.0, -0.5)),
+            fe.ConcentratedMass(id=300, grid=1, mass=0.25 + r(0.01), inertia=(1.0, -0.1, 2.0, 0.05, r(0.1), 3.0)),
+            fe.ConcentratedMass(id=301, grid=2, mass=10.0, cid=-1, offset=(r(10), r(10), r(10))),
+            fe.ConcentratedMass(id=302, grid=3, mass=1.0e-3, cid=1, offset=(0.5, 0.0, -0.5)),
         ],
         spc_sets={
-            1: [SpcEntry(grid=1, components="123456"), SpcEntry(grid=2, components="3", value=1.0e-3)],
-            2: [SpcEntry(grid=g, components="6") for g in range(3, 9)],
+            1: [fe.SpcEntry(grid=1, components="123456"), fe.SpcEntry(grid=2, components="3", value=1.0e-3)],
+            2: [fe.SpcEntry(grid=g, components="6") for g in range(3, 9)],
         },
         spc_combinations={9: [1, 2]},
         load_sets={
-            1: [PointLoad(grid=4, cid=1, magnitude=r(1e3), direction=(r(), r(), r()))],
-            2: [PointLoad(grid=5, kind="moment", magnitude=-2.5, direction=(0.0, 1.0, 0.0))],
+            1: [fe.PointLoad(grid=4, cid=1, magnitude=r(1e3), direction=(r(), r(), r()))],
+            2: [fe.PointLoad(grid=5, kind="moment", magnitude=-2.5, direction=(0.0, 1.0, 0.0))],
         },
-        load_combinations={3: LoadCombination(scale=1.5, terms=[(1.0, 1), (-2.0, 2)])},
+        load_combinations={3: fe.LoadCombination(scale=1.5, terms=[(1.0, 1), (-2.0, 2)])},
         eigen_methods={
-            7: EigenMethod(f_max_hz=500.0, n_modes=12, normalization="max"),
-            8: EigenMethod(f_min_hz=0.1, normalization="mass"),
+            7: fe.EigenMethod(f_max_hz=500.0, n_modes=12, normalization="max"),
+            8: fe.EigenMethod(f_min_hz=0.1, normalization="mass"),
         },
-        suport=[SpcEntry(grid=3, components="12")],
-        params=Params(wtmass=0.00259, coupled_mass=True),
-        case=CaseControl(spc=9, method=7, load=3),
+        suport=[fe.SpcEntry(grid=3, components="12")],
+        params=fe.Params(wtmass=0.00259, coupled_mass=True),
+        case=fe.CaseControl(spc=9, method=7, load=3),
     )
 
 
@@ -184,7 +162,7 @@ def assert_same(a, b, path: str = "model") -> None:
         assert a == b, f"{path}: {a!r} != {b!r}"
 
 
-def comparable(model: StructuralModel) -> dict:
+def comparable(model: fe.StructuralModel) -> dict:
     """The model without what a deck does not carry: where things came from, skipped cards."""
     data = model.model_dump(exclude={"skipped_cards", "units_declared"})
     return _drop_sources(data)
@@ -236,7 +214,7 @@ def test_kinds_keep_their_cards():
 
 def test_inertial_load_case_as_force_cards(tmp_path):
     model = full_model()
-    loads = [PointLoad(grid=g, magnitude=-(g * 12.5), direction=(0.0, 0.0, 1.0)) for g in range(1, 9)]
+    loads = [fe.PointLoad(grid=g, magnitude=-(g * 12.5), direction=(0.0, 0.0, 1.0)) for g in range(1, 9)]
     path = tmp_path / "inertial.bdf"
     write_bdf(model, path, loads=loads, title="SLEDNAS LOAD CASE 1", spc_set=1)
     back = read_bdf(path)
@@ -254,7 +232,7 @@ def test_inertial_load_case_as_force_cards(tmp_path):
 
 
 def test_modes_deck_needs_a_method():
-    model = full_model().model_copy(update={"eigen_methods": {}, "case": CaseControl()})
+    model = full_model().model_copy(update={"eigen_methods": {}, "case": fe.CaseControl()})
     with pytest.raises(ModelError, match="eigenvalue method"):
         bdf_text(model, solution="modes")
     with pytest.raises(ModelError, match="solution must be"):
@@ -264,7 +242,7 @@ def test_modes_deck_needs_a_method():
 def test_membrane_element_on_a_plate_property_gets_its_own_card():
     base = full_model()
     # The sandwich property 10 also carries a QDMEM: PQDMEM can hold only MID, T and NSM.
-    shells = [*base.shells[:2], Shell(id=102, pid=10, kind="qdmem", grids=(5, 6, 7, 8))]
+    shells = [*base.shells[:2], fe.Shell(id=102, pid=10, kind="qdmem", grids=(5, 6, 7, 8))]
     model = base.model_copy(update={"shells": shells})
     back = read_bdf(bdf_text(model))
     qdmem = back.shells[2]

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.files import read_bytes
+
 HEADER = ("station", "right", "left")
 RAILS = ("right", "left")
 
@@ -75,10 +77,7 @@ def _check_rows(rows: Iterable[tuple[str, Sequence[float]]], source: str) -> Sur
 def read_csv(path: str | Path) -> Survey:
     """Read and check a ``station,right,left`` CSV file."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ProfileDataError(f"cannot read measured profile {path}: {exc.strerror or exc}") from None
+    data = read_bytes(path, ProfileDataError, "measured profile")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

@@ -338,16 +338,10 @@ def build_profile(
     """
     spec = parse_profile_spec(spec)
     u = unit_system(units) if isinstance(units, str) else units
-    spacing = getattr(spec, "spacing", None)
     grid = run_grid(
-        velocity=velocity,
-        duration=duration,
-        units=u,
-        slipper_offset_forward=slipper_offset_forward,
-        stations=stations,
-        travel=travel,
-        spacing=spacing,
-    )
+        velocity=velocity, duration=duration, units=u, slipper_offset_forward=slipper_offset_forward,
+        stations=stations, travel=travel, spacing=getattr(spec, "spacing", None),
+    )  # fmt: skip
     n = grid.n_stations
     notes = list(grid.notes)
 

@@ -18,6 +18,7 @@ from solver.fe.bdf.cards import build_model
 from solver.fe.bdf.fields import Card, assemble, split_lines
 from solver.fe.errors import BdfError
 from solver.fe.model import CaseControl, StructuralModel
+from solver.files import read_bytes
 from solver.units import UNIT_SYSTEMS
 
 Source = str | os.PathLike | list | tuple
@@ -84,10 +85,7 @@ def _text(item) -> tuple[str, str | None]:
     if not isinstance(item, str | os.PathLike):
         raise BdfError(f"a deck is a path or the deck's text, not {type(item).__name__}")
     path = Path(item)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise BdfError(f"cannot read {path}: {exc.strerror or exc}") from None
+    data = read_bytes(path, BdfError)
     try:
         return data.decode("utf-8"), path.name
     except UnicodeDecodeError:

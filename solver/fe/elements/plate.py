@@ -19,17 +19,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.fe.elements.membrane import GAUSS_2, quad_jacobian, quad_shape_derivatives, quad_shapes
+from solver.fe.elements.membrane import GAUSS_2, plane_stress, quad_jacobian, quad_shape_derivatives, quad_shapes
 
 
 def bending_rigidity(E, nu, inertia) -> np.ndarray:
-    """(n_el, 3, 3) D_b = E I/(1-ν²)·[[1,ν,0],[ν,1,0],[0,0,(1-ν)/2]]; I per unit width."""
-    c = E * inertia / (1.0 - nu * nu)
-    D = np.zeros((len(c), 3, 3))
-    D[:, 0, 0] = D[:, 1, 1] = c
-    D[:, 0, 1] = D[:, 1, 0] = c * nu
-    D[:, 2, 2] = c * (1.0 - nu) / 2.0
-    return D
+    """(n_el, 3, 3) D_b = E I/(1-ν²)·[[1,ν,0],[ν,1,0],[0,0,(1-ν)/2]]; I per unit width.
+
+    The plane-stress rigidity with I in place of t: the same matrix, on curvatures.
+    """
+    return plane_stress(E, nu, inertia)
 
 
 def _curvature_rows(dxy: np.ndarray) -> np.ndarray:

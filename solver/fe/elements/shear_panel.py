@@ -120,14 +120,22 @@ def _corner_force_vector(P: np.ndarray, nu: float, source: str):
     return b, zf, area
 
 
+def _panel_table(model: StructuralModel) -> tuple[np.ndarray, np.ndarray, list]:
+    """The shear panels' node indices, ids, and each one's property."""
+    panels = model.shear_panels
+    props = {p.id: p for p in model.shear_properties}
+    return (
+        node_indices(model, [p.grids for p in panels]),
+        np.array([p.id for p in panels]),
+        [props[p.pid] for p in panels],
+    )
+
+
 def stiffness(model: StructuralModel) -> list[ElementBlock]:
     if not model.shear_panels:
         return []
     panels = model.shear_panels
-    nodes = node_indices(model, [p.grids for p in panels])
-    ids = np.array([p.id for p in panels])
-    props = {p.id: p for p in model.shear_properties}
-    prop = [props[p.pid] for p in panels]
+    nodes, ids, prop = _panel_table(model)
     mat = material_table(model, [q.mid for q in prop], "shear")
     require_positive(mat["G"], ids, [p.source for p in panels], "shear panel material G")
     check_coincident(model.xyz[nodes], [p.grids for p in panels], [p.source or f"CSHEAR {p.id}" for p in panels])
@@ -162,11 +170,7 @@ def lumped_corner_masses(P: np.ndarray, mass_per_area: np.ndarray) -> np.ndarray
 def mass(model: StructuralModel, lumped: bool = True) -> list[ElementBlock]:
     if not model.shear_panels:
         return []
-    panels = model.shear_panels
-    nodes = node_indices(model, [p.grids for p in panels])
-    ids = np.array([p.id for p in panels])
-    props = {p.id: p for p in model.shear_properties}
-    prop = [props[p.pid] for p in panels]
+    nodes, ids, prop = _panel_table(model)
     rho = material_table(model, [q.mid for q in prop], "shear")["rho"]
     mu = rho * np.array([q.t for q in prop]) + np.array([q.nsm for q in prop])
     # The panel's mass is lumped in NASTRAN-95 whatever COUPMASS says.

@@ -33,20 +33,9 @@ def pbar(card: Card, bulk: BulkData) -> None:
     values = {name: card.real(p, name, 0.0) for p, name in ((4, "I1"), (5, "I2"), (6, "J"), (7, "NSM"), (19, "I12"))}
     # UM PBAR: blank K1/K2 (and, by MSC's rule, 0.0) mean no shear flexibility.
     k1, k2 = (card.real(p, name, None) or None for p, name in ((17, "K1"), (18, "K2")))
+    nsm = values.pop("NSM")
     prop = entity(
-        BarProperty,
-        card,
-        pid,
-        id=pid,
-        mid=card.integer(2, "MID"),
-        A=card.real(3, "A"),
-        I1=values["I1"],
-        I2=values["I2"],
-        I12=values["I12"],
-        J=values["J"],
-        nsm=values["NSM"],
-        k1=k1,
-        k2=k2,
+        BarProperty, card, pid, id=pid, mid=card.integer(2, "MID"), A=card.real(3, "A"), nsm=nsm, k1=k1, k2=k2, **values
     )
     bulk.define(bulk.bar_properties, pid, prop, card, "bar property")
 
