@@ -32,7 +32,7 @@ integrator:
 initial: static
 history:
   every: 10                                    # one sample per profile station
-# aero:                                        # quasi-steady loads (DESIGN §5), example shape only
+# aero:                                        # quasi-steady loads (docs/design.md §5), example shape only
 #   times: [0.0, 2.001]
 #   thrust: [60000.0, 60000.0]                 # lbf, forward, at thrust_height
 #   drag: [20000.0, 25000.0]                   # lbf, aft, at drag_height

@@ -1,4 +1,4 @@
-"""The modal model handed to the ride (SGAMT's role in 1980; DESIGN.md §4).
+"""The modal model handed to the ride (SGAMT's role in 1980; docs/design.md §4).
 
 Produced by ``solver.fe.modal_model.build_modal_model`` from a structural model, or
 read directly as JSON from another tool. It holds exactly what eqs. (4)-(15) need:

@@ -1,4 +1,4 @@
-"""Consistent unit systems, declared by a model, as in NASTRAN (DESIGN.md §3).
+"""Consistent unit systems, declared by a model, as in NASTRAN (docs/design.md §3).
 
 Every input and output is in the model's system; nothing here converts stored data.
 The only things a unit system knows are what a consistent set implies: the name of

@@ -1,4 +1,4 @@
-"""Build the ride's modal model from a structural model (SGAMT's role; DESIGN.md §4, thesis §II).
+"""Build the ride's modal model from a structural model (SGAMT's role; docs/design.md §4, thesis §II).
 
 The sled is restrained against translation (T1 T2 T3) at its slipper support points — on top
 of the model's own constraints — and its lowest elastic modes are extracted. For eqs. (4)-(15)

@@ -10,7 +10,7 @@ bulk-data semantics card for card, so a deck and its native form mean the same t
 - masses are in the model's consistent mass unit *after* PARAM WTMASS is applied by
   ``mass_scale`` at assembly, exactly as NASTRAN multiplies mass terms when it generates them.
 
-Units are declared, never converted (DESIGN.md §3).
+Units are declared, never converted (docs/design.md §3).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The fractions use the lumped translational masses (the diagonal of M in basic), so for mode
 j and direction d: f_d = Σ_i m_i φ_id² / Σ_i Σ_d m_i φ_id². The *vertical participation* of
-the CLI and of the modal model is f_z (basic z is up, DESIGN.md §3).
+the CLI and of the modal model is f_z (basic z is up, docs/design.md §3).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Rail roughness: the forcing function of the ride (thesis §IV, Table 1; DESIGN.md §6)."""
+"""Rail roughness: the forcing function of the ride (thesis §IV, Table 1; docs/design.md §6)."""
 
 from solver.jit_cache import drop_stale_caches_once
 

@@ -6,7 +6,7 @@ SLEDYNE defines the profile length and its number of values from the run (§IV):
   adequate length of track";
 * (43) NC = ⌊1.2·X_T[ft] + 1⌋ — the number of profile values (1.2 per foot: "a 20 % increase
   in the length of the track to be covered"); the travel X_T is divided among the NC stations,
-  so the station spacing is Δ = X_T / NC and station i lies at i·Δ (DESIGN.md §6).
+  so the station spacing is Δ = X_T / NC and station i lies at i·Δ (docs/design.md §6).
 
 The rules are written in feet; the model's unit is whatever its system says. The 100 ft and the
 1.2 per foot are therefore converted explicitly with ``units.length_per_foot``; nothing else is.

@@ -12,7 +12,7 @@ least significant first; a chunk x gives m = 430·x, is rejected when (m mod 2¹
 integer, the same numbers as ``Generator.integers(0, 430, size=(tracks, stations),
 dtype=np.uint16)`` (checked by the tests). Stations are filled track by track.
 
-Correlation (DESIGN.md §6):
+Correlation (docs/design.md §6):
 
 * ``slipper`` — the thesis: one independent profile per slipper, tracks (F1, F2, A1, A2);
 * ``rail`` — one profile per rail, tracks (right, left): the aft slipper meets at X̄ exactly what

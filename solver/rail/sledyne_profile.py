@@ -9,7 +9,7 @@ SLEDYNE builds the rail for a run from the ten segments of the 430-point measure
   from the one random stream.
 
 Heights are the segment values (V_i / V_max) times V_max, at stations i·Δ. Between stations the
-ride interpolates linearly (eq. 44). The CDC RANF stream cannot be reproduced (DESIGN.md §6): y
+ride interpolates linearly (eq. 44). The CDC RANF stream cannot be reproduced (docs/design.md §6): y
 comes from the realization's NumPy Generator, ``Generator.random()``, one call per segment. The
 batched path computes those same doubles in numba (:mod:`solver.rail.streams`) and is checked
 against :func:`sledyne_reference`, the plain per-segment loop, by the tests.

@@ -3,10 +3,9 @@
 Every realization ``i`` of an ensemble draws from its own NumPy stream,
 ``np.random.default_rng(np.random.SeedSequence(entropy, spawn_key=root_key + (i,)))``
 (a PCG64 bit generator), so realization ``i`` can be re-run alone and gives the same numbers.
-Building 10,000 such generators through NumPy costs ~25 µs each in Python, a quarter of the
-one-second budget for the thesis ensemble (issue "Speed"), so this module computes the same
-seeding (NumPy's ``SeedSequence`` hash and ``pcg64_set_seed``) and the same PCG64 XSL-RR 128/64
-output in numba, for all realizations at once.
+Building thousands of such generators through NumPy is slow (the figures: docs/rail-roughness.md),
+so this module computes the same seeding (NumPy's ``SeedSequence`` hash and ``pcg64_set_seed``)
+and the same PCG64 XSL-RR 128/64 output in numba, for all realizations at once.
 
 This is not a new generator: the numbers are NumPy's. :func:`child_states` is checked against
 NumPy on every call (realization ``first`` and the last one), and the test suite checks raw

@@ -4,7 +4,7 @@ A deck is executive control, case control, then ``BEGIN BULK`` … ``ENDDATA``. 
 case control sledyne reads only what selects the model's data: ``SPC =``, ``LOAD =``, ``METHOD =``
 (global, overridden per item by the first SUBCASE that sets it) and ``TITLE =``. A text without
 ``BEGIN BULK`` is bulk data only. Units are not part of NASTRAN; a comment line
-``$ sledyne units = in-lbf-s`` declares them (DESIGN.md §3), and without it in-lbf-s is assumed.
+``$ sledyne units = in-lbf-s`` declares them (docs/design.md §3), and without it in-lbf-s is assumed.
 """
 
 from __future__ import annotations

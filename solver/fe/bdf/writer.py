@@ -1,4 +1,4 @@
-"""``write_bdf``: a ``StructuralModel`` → a complete NASTRAN deck (SLEDNAS's role, DESIGN.md §8).
+"""``write_bdf``: a ``StructuralModel`` → a complete NASTRAN deck (SLEDNAS's role, docs/design.md §8).
 
 The deck is executive control (``SOL 101`` statics or ``SOL 103`` modes), case control selecting
 SPC, LOAD and METHOD, then ``BEGIN BULK`` … ``ENDDATA``. Every bulk card is written in large-field
