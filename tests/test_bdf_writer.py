@@ -19,7 +19,7 @@ import pytest
 from solver.fe import model as fe
 from solver.fe.bdf import bdf_text, read_bdf, write_bdf
 from solver.fe.bdf.fields import parse_real
-from solver.fe.bdf.writer import real16
+from solver.fe.bdf.writer import real16, real_field, small_field_card
 from solver.fe.errors import ModelError
 
 REL = 5e-12
@@ -261,3 +261,17 @@ def test_peer_decks_survive_write_and_read(deck):
     model = read_bdf(PEERS / deck)
     back = read_bdf(bdf_text(model))
     assert_same(comparable(model), comparable(back))
+
+
+def test_compact_reals_for_small_fields():
+    """The style of a hand-written small-field deck (the bundled sled's): shortest of the closest."""
+    values = (0.33, 45000.0, 10.5e6, 0.0, -0.0, 2.59e-4, 1234567.0)
+    texts = [real_field(x, 7, compact=True) for x in values]
+    assert texts == [".33", "4.5+4", "1.05+7", "0.", "0.", "2.59-4", "1.235+6"]
+
+
+def test_small_field_card_with_a_continuation():
+    lines = small_field_card("EIGR", [10, "INV", 0.0, 400.0, 6, 6, None, None, "MAX"], "EIG")
+    assert lines == [f"{'EIGR    10      INV     0.      400.    6       6':<72}+EIG1", "+EIG1   MAX"]
+    with pytest.raises(ModelError, match="does not fit"):
+        small_field_card("GRID", ["TOOLONGNAME"])
