@@ -82,7 +82,10 @@ def test_mat1_negative_modulus_names_card_id_and_line():
     with pytest.raises(BdfError) as info:
         read_bdf(deck(row("GRID", 1), row("MAT1", 3, "-1.0+7", None, 0.3)))
     message = str(info.value)
-    assert "MAT1" in message and "MAT1 3" in message and "line 2" in message and "negative" in message
+    assert "MAT1" in message
+    assert "MAT1 3" in message
+    assert "line 2" in message
+    assert "negative" in message
     assert (info.value.card, info.value.line) == ("MAT1", 2)
 
 
@@ -104,16 +107,21 @@ def test_pquad1_sandwich_mapping():
     # PQUAD1 PID MID1 T1 MID2 I MID3 T3 NSM → 12I/T1³ and TS/T = T3/T1.
     lines = [*SQUARE, row("CQUAD1", 1, 5, 1, 2, 3, 4), row("PQUAD1", 5, 7, 0.25, 7, 0.6, 7, 1.8, 0.01)]
     p = read_bdf(deck(*lines)).shell_properties[0]
-    assert p.t == 0.25 and p.bending_ratio == pytest.approx(12 * 0.6 / 0.25**3, rel=1e-14)
-    assert p.ts_t == pytest.approx(1.8 / 0.25) and (p.mid1, p.mid2, p.mid3, p.nsm) == (7, 7, 7, 0.01)
+    assert p.t == 0.25
+    assert p.bending_ratio == pytest.approx(12 * 0.6 / 0.25**3, rel=1e-14)
+    assert p.ts_t == pytest.approx(1.8 / 0.25)
+    assert (p.mid1, p.mid2, p.mid3, p.nsm) == (7, 7, 7, 0.01)
 
 
 def test_pquad1_without_t1_or_shear():
     lines = [*SQUARE, row("CTRIA1", 1, 5, 1, 2, 3), row("PTRIA1", 5, None, None, 7, "1.0-3", None, 0.0)]
     m = read_bdf(deck(*lines))
     p = m.shell_properties[0]
-    assert p.mid1 is None and p.t == pytest.approx((12 * 1e-3) ** (1 / 3)) and p.bending_ratio == pytest.approx(1.0)
-    assert p.mid3 is None and m.shells[0].kind == "tria3"
+    assert p.mid1 is None
+    assert p.t == pytest.approx((12 * 1e-3) ** (1 / 3))
+    assert p.bending_ratio == pytest.approx(1.0)
+    assert p.mid3 is None
+    assert m.shells[0].kind == "tria3"
 
 
 def test_pquad2_two_per_card():
@@ -143,8 +151,11 @@ def test_membranes_and_their_properties():
     m = read_bdf(deck(*lines))
     assert [s.kind for s in m.shells] == ["qdmem", "qdmem1", "qdmem2", "trmem"]
     props = {p.id: p for p in m.shell_properties}
-    assert sorted(props) == [1, 2, 3, 4, 9] and props[4].nsm == 0.5 and props[9].t == 0.9
-    assert all(p.mid1 == 7 and p.mid2 is None for p in props.values())
+    assert sorted(props) == [1, 2, 3, 4, 9]
+    assert props[4].nsm == 0.5
+    assert props[9].t == 0.9
+    assert all(p.mid1 == 7 for p in props.values())
+    assert all(p.mid2 is None for p in props.values())
 
 
 def test_same_membrane_property_under_two_card_types():
@@ -191,7 +202,8 @@ def test_crod_two_per_card_and_conrod_property_ids():
     ]
     m = read_bdf(deck(*lines))
     rods = {r.id: r for r in m.rods}
-    assert rods[10].grids == (1, 2) and rods[11].pid == 6
+    assert rods[10].grids == (1, 2)
+    assert rods[11].pid == 6
     conrod_pid = rods[12].pid
     assert conrod_pid not in (5, 6, 40)
     prop = next(p for p in m.rod_properties if p.id == conrod_pid)
@@ -214,7 +226,8 @@ def test_cbar_g0_baror_and_nastran95_flag():
     bars = {b.id: b for b in read_bdf(deck(*lines)).bars}
     assert (bars[1].pid, bars[1].v, bars[1].g0) == (8, (0.5, 1.0, 0.0), None)
     assert (bars[2].g0, bars[2].v) == (4, None)
-    assert bars[3].g0 == 1 and bars[4].v == (0.0, 0.0, 1.0)
+    assert bars[3].g0 == 1
+    assert bars[4].v == (0.0, 0.0, 1.0)
     assert (bars[5].pid, bars[5].v) == (8, (0.5, 0.0, 0.0))
 
 
@@ -281,14 +294,16 @@ def test_conm2_fields():
     ]
     mass = read_bdf(deck(*lines)).masses[0]
     assert (mass.id, mass.grid, mass.cid, mass.mass) == (20, 1, -1, 10.0)
-    assert mass.offset == (0.5, 0.0, 0.25) and mass.inertia == (1.0, 0.1, 2.0, 0.2, 0.3, 3.0)
+    assert mass.offset == (0.5, 0.0, 0.25)
+    assert mass.inertia == (1.0, 0.1, 2.0, 0.2, 0.3, 3.0)
 
 
 def test_conm2_may_share_an_element_id():
     # NASTRAN-95 keeps mass elements apart: d12011a has CBAR 20 and CONM2 20.
     lines = [*SQUARE, row("CROD", 20, 5, 1, 2), row("PROD", 5, 7, 1.0), row("CONM2", 20, 3, None, 2.0)]
     m = read_bdf(deck(*lines))
-    assert m.masses[0].id == 20 and m.rods[0].id == 20
+    assert m.masses[0].id == 20
+    assert m.rods[0].id == 20
     assert m.masses[0].source == "CONM2 20 at line 8"
 
 
@@ -345,7 +360,8 @@ def test_spc_two_triples_spc1_thru_spcadd():
     ]
     m = read_bdf(deck(*lines))
     assert [(e.grid, e.components, e.value) for e in m.spc_sets[1]] == [(1, "123", 0.0), (2, "3", 0.01)]
-    assert [e.grid for e in m.spc_sets[2]] == [1, 2, 3, 4] and m.spc_combinations == {3: [1, 2]}
+    assert [e.grid for e in m.spc_sets[2]] == [1, 2, 3, 4]
+    assert m.spc_combinations == {3: [1, 2]}
     assert len(m.spc_entries(3)) == 6
 
 
@@ -360,7 +376,8 @@ def test_force_moment_load():
     f = m.load_sets[1][0]
     assert (f.kind, f.grid, f.cid, f.magnitude, f.direction) == ("force", 3, 0, 100.0, (0.0, 0.0, -1.0))
     assert m.load_sets[2][0].kind == "moment"
-    assert m.load_combinations[5].scale == 2.0 and m.load_combinations[5].terms == [(1.0, 1), (-0.5, 2)]
+    assert m.load_combinations[5].scale == 2.0
+    assert m.load_combinations[5].terms == [(1.0, 1), (-0.5, 2)]
     assert [s for s, _ in m.load_terms(5)] == [2.0, -1.0]
 
 
@@ -388,7 +405,8 @@ def test_eigr_and_eigrl():
     )
     assert methods[13].n_modes == 8
     assert (methods[14].f_max_hz, methods[14].n_modes, methods[14].normalization) == (500.0, 10, "max")
-    assert methods[15].normalization == "mass" and methods[15].f_min_hz is None
+    assert methods[15].normalization == "mass"
+    assert methods[15].f_min_hz is None
 
 
 def test_params_and_suport():
@@ -400,7 +418,8 @@ def test_params_and_suport():
         row("SUPORT", 1, 3, 1, 5, 2, 12),
     ]
     m = read_bdf(deck(*lines))
-    assert m.params.wtmass == 0.00259 and m.params.coupled_mass
+    assert m.params.wtmass == 0.00259
+    assert m.params.coupled_mass
     assert [(e.grid, e.components) for e in m.suport] == [(1, "3"), (1, "5"), (2, "12")]
     assert [(s.card, s.line) for s in m.skipped_cards] == [("PARAM", 8)]
     assert "GRDPNT" in m.skipped_cards[0].reason

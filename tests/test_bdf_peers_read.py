@@ -37,17 +37,21 @@ def skipped(model) -> set[str]:
 def test_d03011a_plate_of_quad1():
     m = peer("d03011a.inp")
     assert len(m.grids) == 231
-    assert len(m.shells) == 200 and all(s.kind == "quad1" and s.source.startswith("CQUAD1") for s in m.shells)
+    assert len(m.shells) == 200
+    assert all(s.kind == "quad1" for s in m.shells)
+    assert all(s.source.startswith("CQUAD1") for s in m.shells)
     # PQUAD1 23 2 1.0 2 .0833333 _ _ 6.04393: T1 = 1, 12 I / T1³ = 0.9999996, no MID3 (shear rigid).
     (p,) = m.shell_properties
     assert (p.id, p.mid1, p.t, p.mid2, p.mid3) == (23, 2, 1.0, 2, None)
     assert math.isclose(p.bending_ratio, 12 * 0.0833333, rel_tol=1e-14)
-    assert math.isclose(p.bending_ratio, 0.9999996, rel_tol=1e-14) and p.nsm == 6.04393
+    assert math.isclose(p.bending_ratio, 0.9999996, rel_tol=1e-14)
+    assert p.nsm == 6.04393
     (mat,) = m.materials
     assert (mat.E, mat.nu, mat.rho) == (3.0e7, 0.3, 200.0)
     assert all(g.ps == "126" for g in m.grids)  # GRDSET 126
     # The half plate is 10 by 20; fields that run together ("10.0000020.00000") still parse.
-    assert m.xyz.min(axis=0) == pytest.approx((0, 0, 0)) and m.xyz.max(axis=0) == pytest.approx((10, 20, 0))
+    assert m.xyz.min(axis=0) == pytest.approx((0, 0, 0))
+    assert m.xyz.max(axis=0) == pytest.approx((10, 20, 0))
     assert (m.case.spc, m.case.method) == (37, 5)
     method = m.eigen_methods[5]  # EIGR 5 INV .89 2.4 1 3 0 / MAX
     assert (method.f_min_hz, method.f_max_hz, method.n_modes, method.normalization) == (0.89, 2.4, 3, "max")
@@ -62,25 +66,31 @@ def test_d01011a_delta_wing_statics():
     mats = m.material_by_id
     assert (mats[1].E, mats[1].G) == (10.4e6, 4.0e6)  # "10.4  +6" and "4.   +6"
     assert math.isclose(mats[1].nu, 0.3, rel_tol=1e-12)
-    assert mats[1].rho == 0.0 and mats[2].rho == 2.523e-4
-    assert len(m.grids) == 48 and all(g.ps == "456" for g in m.grids)
+    assert mats[1].rho == 0.0
+    assert mats[2].rho == 2.523e-4
+    assert len(m.grids) == 48
+    assert all(g.ps == "456" for g in m.grids)
     kinds = [s.kind for s in m.shells]
-    assert kinds.count("qdmem") == 14 and kinds.count("trmem") == 3
+    assert kinds.count("qdmem") == 14
+    assert kinds.count("trmem") == 3
     assert len(m.shear_panels) == 36
     # 12 CROD cards with two rods each, and 36 CONRODs with sections of their own.
     crods = [r for r in m.rods if r.source.startswith("CROD")]
     conrods = [r for r in m.rods if r.source.startswith("CONROD")]
-    assert len(crods) == 24 and {r.id for r in crods} == set(range(60, 84))
+    assert len(crods) == 24
+    assert {r.id for r in crods} == set(range(60, 84))
     assert len(conrods) == 36
     property_ids = {p.id for p in [*m.shell_properties, *m.shear_properties]} | {5, 6, 7, 8, 9}
     conrod_pids = {r.pid for r in conrods}
-    assert len(conrod_pids) == 36 and not conrod_pids & property_ids
+    assert len(conrod_pids) == 36
+    assert not conrod_pids & property_ids
     area_of = {p.id: p.A for p in m.rod_properties}
     assert area_of[next(r.pid for r in conrods if r.id == 104)] == 0.03  # CONROD 104 15 16 1 .03
     assert area_of[next(r.pid for r in crods if r.id == 61)] == 3.5  # second rod on "CROD 60 5 1 11 61 6 2 12"
     # FORCE 1 16 0 -1. .0 .0 500.: 500 lb in -z at grid 16.
     (force,) = m.load_sets[1]
-    assert force.grid == 16 and np.multiply(force.magnitude, force.direction) == pytest.approx((0, 0, -500))
+    assert force.grid == 16
+    assert np.multiply(force.magnitude, force.direction) == pytest.approx((0, 0, -500))
     assert (m.case.spc, m.case.load) == (1, 1)
     assert {e.grid for e in m.spc_sets[1] if e.components == "12"} == {
         1, 2, 3, 4, 5, 6, 21, 22, 23, 24, 25, 26, 41, 42, 43, 44, 45, 61, 62, 63, 64, 81, 82, 83,
@@ -94,22 +104,26 @@ def test_d01011a_with_d01011c_modes():
     method = m.eigen_methods[12]  # EIGR 12 INV 30.0 160.0 1 3 0 1.-4 / MAX
     assert (method.f_min_hz, method.f_max_hz, method.n_modes, method.normalization) == (30.0, 160.0, 3, "max")
     assert (m.case.spc, m.case.method, m.case.load) == (1, 12, None)
-    assert m.title.startswith("DELTA WING") and "RESTART" in m.title
+    assert m.title.startswith("DELTA WING")
+    assert "RESTART" in m.title
     assert method.source.endswith("of d01011c.inp")
 
 
 def test_d01014a_qdmem2():
     m = peer("d01014a.inp")
     kinds = [s.kind for s in m.shells]
-    assert kinds.count("qdmem2") == 14 and kinds.count("trmem") == 3
+    assert kinds.count("qdmem2") == 14
+    assert kinds.count("trmem") == 3
     assert {p.id: p.t for p in m.shell_properties} == {1: 0.16, 3: 0.16}
 
 
 def test_d12011a_free_beam():
     m = peer("d12011a.inp")
-    assert len(m.grids) == 101 and all(g.ps == "1246" for g in m.grids)
+    assert len(m.grids) == 101
+    assert all(g.ps == "1246" for g in m.grids)
     assert len(m.bars) == 100
-    assert all(b.v == (10.0, 0.0, 100.0) and b.pid == 17 for b in m.bars)  # BAROR X = (10, 0, 100)
+    assert all(b.v == (10.0, 0.0, 100.0) for b in m.bars)  # BAROR X = (10, 0, 100)
+    assert all(b.pid == 17 for b in m.bars)
     (mass,) = m.masses
     assert (mass.grid, mass.mass, mass.inertia[2]) == (1, 10.0, 1666.66)
     (pbar,) = m.bar_properties
@@ -145,17 +159,21 @@ def test_d02011a_rforce_is_unsupported_unless_skipped():
     assert ("RFORCE", 102, "unsupported (skipped on request)") in {(s.card, s.line, s.reason) for s in m.skipped_cards}
     # CORD2C 2: origin (0, 10, 0), z up; the ring's 24 grids at r = 11 every 15° (GRDSET CP = 2).
     (c,) = m.coords
-    assert c.kind == "cylindrical" and c.origin == (0.0, 10.0, 0.0)
+    assert c.kind == "cylindrical"
+    assert c.origin == (0.0, 10.0, 0.0)
     ring = m.xyz[:24] - np.array([0.0, 10.0, 0.0])
     assert np.linalg.norm(ring, axis=1) == pytest.approx(np.full(24, 11.0), rel=1e-14)
     assert ring[:, 2] == pytest.approx(np.zeros(24), abs=1e-14)
     spacing = np.degrees(np.arccos(np.sum(ring * np.roll(ring, -1, axis=0), axis=1) / 121.0))
     assert spacing == pytest.approx(np.full(24, 15.0), abs=1e-9)
     assert all(g.cd == 2 for g in m.grids)
-    assert m.grids[24].ps == "123456" and m.grids[0].ps == "345"
+    assert m.grids[24].ps == "123456"
+    assert m.grids[0].ps == "345"
     # BAROR: PID 5 and v = (1, 0, 0) for every CBAR; W1A = W1B = -1 on each continuation.
-    assert all(b.pid == 5 and b.v == (1.0, 0.0, 0.0) for b in m.bars)
-    assert all(b.offset_a == (-1.0, 0.0, 0.0) and b.offset_b == (-1.0, 0.0, 0.0) for b in m.bars)
+    assert all(b.pid == 5 for b in m.bars)
+    assert all(b.v == (1.0, 0.0, 0.0) for b in m.bars)
+    assert all(b.offset_a == (-1.0, 0.0, 0.0) for b in m.bars)
+    assert all(b.offset_b == (-1.0, 0.0, 0.0) for b in m.bars)
     assert m.materials[0].nu == pytest.approx(1000.0 / 800.0 - 1.0)
     combo = m.load_combinations[3]  # LOAD 3 1.0 1.0 1 1.0 2
     assert (combo.scale, combo.terms) == (1.0, [(1.0, 1), (1.0, 2)])

@@ -54,9 +54,8 @@ def test_integer_syntax():
 def test_embedded_blanks_are_ignored_in_fixed_fields():
     # d01011a's MAT1 1: "10.4  +6" in field 3 and "4.   +6" in field 4.
     m = read_bdf(deck(*SQUARE[:1], "MAT1    1       10.4  +64.   +6"))
-    assert math.isclose(m.materials[0].E, 10.4e6, rel_tol=1e-15) and math.isclose(
-        m.materials[0].G, 4.0e6, rel_tol=1e-15
-    )
+    assert math.isclose(m.materials[0].E, 10.4e6, rel_tol=1e-15)
+    assert math.isclose(m.materials[0].G, 4.0e6, rel_tol=1e-15)
     assert m.materials[0].nu == pytest.approx(10.4 / (2 * 4.0) - 1.0, rel=1e-12)
 
 
@@ -66,7 +65,9 @@ def test_embedded_blanks_are_ignored_in_fixed_fields():
 def test_small_field():
     m = read_bdf(deck(row("GRID", 5, None, 1.5, "-2.5", ".25-1", None, 123)))
     g = m.grids[0]
-    assert g.id == 5 and g.xyz == pytest.approx((1.5, -2.5, 0.025)) and g.ps == "123"
+    assert g.id == 5
+    assert g.xyz == pytest.approx((1.5, -2.5, 0.025))
+    assert g.ps == "123"
 
 
 def test_large_field_with_continuation():
@@ -88,7 +89,9 @@ def test_large_field_then_small_continuation():
     ]
     m = read_bdf(deck(*SQUARE, row("PBAR", 9, 7, 1.0, 1.0, 1.0, 1.0), *lines))
     bar = m.bars[0]
-    assert bar.v == (0.0, 0.0, 1.0) and bar.offset_a == (0.5, 0.0, 0.0) and bar.offset_b == (0.5, 0.0, 0.0)
+    assert bar.v == (0.0, 0.0, 1.0)
+    assert bar.offset_a == (0.5, 0.0, 0.0)
+    assert bar.offset_b == (0.5, 0.0, 0.0)
 
 
 def test_free_field_and_equal_sign_duplication():
@@ -102,7 +105,8 @@ def test_free_field_and_equal_sign_duplication():
 
 def test_free_field_double_equal_copies_trailing_fields():
     m = read_bdf(deck("GRID,1,,1.0,2.0,3.0,,345", "=,2,=="))
-    assert m.grids[1].xyz == (1.0, 2.0, 3.0) and m.grids[1].ps == "345"
+    assert m.grids[1].xyz == (1.0, 2.0, 3.0)
+    assert m.grids[1].ps == "345"
 
 
 def test_free_field_continuation_and_large_free_field():
@@ -115,7 +119,8 @@ def test_free_field_continuation_and_large_free_field():
             "*X,3.0",
         )
     )
-    assert m.coords[0].id == 3 and m.grid_index[9] == 4
+    assert m.coords[0].id == 3
+    assert m.grid_index[9] == 4
     assert m.grids[4].xyz == pytest.approx((1.0, 2.0, 3.0))
 
 

@@ -36,7 +36,8 @@ def test_real16_round_trips_within_16_columns(exponents, rel):
     values = mantissas * 10.0 ** rng.integers(*exponents, 2000)  # |x| in [1e-9, 1e10) or [1e-99, 1e100)
     for x in values:
         text = real16(float(x))
-        assert len(text) <= 16 and "." in text
+        assert len(text) <= 16
+        assert "." in text
         assert math.isclose(parse_real(text), x, rel_tol=rel), (x, text)
 
 
@@ -157,7 +158,8 @@ def assert_same(a, b, path: str = "model") -> None:
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
             assert_same(x, y, f"{path}.{i}")
     elif isinstance(a, float) and not isinstance(b, str):
-        assert b is not None and math.isclose(a, b, rel_tol=REL, abs_tol=1e-11), f"{path}: {a!r} != {b!r}"
+        assert b is not None, f"{path}: {a!r} != {b!r}"
+        assert math.isclose(a, b, rel_tol=REL, abs_tol=1e-11), f"{path}: {a!r} != {b!r}"
     else:
         assert a == b, f"{path}: {a!r} != {b!r}"
 
@@ -181,7 +183,8 @@ def test_round_trip_of_every_entity():
     text = bdf_text(model)
     back = read_bdf(text)
     assert_same(comparable(model), comparable(back))
-    assert back.units_declared and back.skipped_cards == []
+    assert back.units_declared
+    assert back.skipped_cards == []
 
 
 def test_deck_layout():
@@ -189,7 +192,9 @@ def test_deck_layout():
     assert lines[0] == "$ sledyne units = mm-N-s"
     begin = lines.index("BEGIN BULK")
     control = lines[:begin]
-    assert "SOL 103" in control and "CEND" in control and "TITLE = ROUND TRIP OF EVERY ENTITY" in control
+    assert "SOL 103" in control
+    assert "CEND" in control
+    assert "TITLE = ROUND TRIP OF EVERY ENTITY" in control
     assert {"SPC = 9", "LOAD = 3", "METHOD = 7"} <= set(control)
     bulk = lines[begin + 1 :]
     assert bulk[-1] == "ENDDATA"
@@ -246,11 +251,13 @@ def test_membrane_element_on_a_plate_property_gets_its_own_card():
     model = base.model_copy(update={"shells": shells})
     back = read_bdf(bdf_text(model))
     qdmem = back.shells[2]
-    assert qdmem.kind == "qdmem" and qdmem.pid not in {p.id for p in base.shell_properties}
+    assert qdmem.kind == "qdmem"
+    assert qdmem.pid not in {p.id for p in base.shell_properties}
     membrane = next(p for p in back.shell_properties if p.id == qdmem.pid)
     original = base.shell_properties[0]
     assert (membrane.mid1, membrane.mid2) == (original.mid1, None)
-    assert math.isclose(membrane.t, original.t, rel_tol=REL) and math.isclose(membrane.nsm, original.nsm, rel_tol=REL)
+    assert math.isclose(membrane.t, original.t, rel_tol=REL)
+    assert math.isclose(membrane.nsm, original.nsm, rel_tol=REL)
     assert_same(_drop_sources(original.model_dump()), _drop_sources(back.shell_properties[0].model_dump()))
 
 

@@ -67,7 +67,8 @@ def test_53_grids_and_98_structural_elements(model):
     assert len(model.grids) == 53
     structural = len(model.rods) + len(model.shear_panels) + len(model.shells) + len(model.bars)
     assert structural == 98
-    assert not model.masses and not model.springs  # payload, if any, is NSM on the panels
+    assert not model.masses
+    assert not model.springs  # payload, if any, is NSM on the panels
     assert model.element_count() == 98
 
 
@@ -82,9 +83,12 @@ def test_element_families_are_the_thesis_revised_model(design):
 
 def test_sandwich_properties_follow_the_thesis_thicknesses(design):
     floor, other = design.floor_panel, design.other_panel
-    assert floor.faces == pytest.approx(0.144) and floor.core == pytest.approx(1.856)
-    assert other.faces == pytest.approx(0.126) and other.core == pytest.approx(1.874)
-    assert floor.faces + floor.core == pytest.approx(2.0) and other.faces + other.core == pytest.approx(2.0)
+    assert floor.faces == pytest.approx(0.144)
+    assert floor.core == pytest.approx(1.856)
+    assert other.faces == pytest.approx(0.126)
+    assert other.core == pytest.approx(1.874)
+    assert floor.faces + floor.core == pytest.approx(2.0)
+    assert other.faces + other.core == pytest.approx(2.0)
     h = 1.856 + 0.072
     assert floor.bending_inertia == pytest.approx(2 * 0.072 * (h / 2) ** 2 + 2 * 0.072**3 / 12, rel=1e-12)
     assert floor.shear_thickness == pytest.approx(h**2 / 1.856, rel=1e-12)
@@ -96,7 +100,8 @@ def test_four_slippers_at_floor_level_on_the_right_rails(model, design):
     assert set(slippers) == {"F1", "F2", "A1", "A2"}
     xyz = {name: model.xyz[model.grid_index[g]] for name, g in slippers.items()}
     assert all(p[2] == 0.0 for p in xyz.values())  # floor mid-plane
-    assert xyz["F1"][1] < 0 < xyz["F2"][1] and xyz["A1"][1] < 0 < xyz["A2"][1]  # y left: F1, A1 right
+    assert xyz["F1"][1] < 0 < xyz["F2"][1]
+    assert xyz["A1"][1] < 0 < xyz["A2"][1]  # y left: F1, A1 right
     assert xyz["F1"][0] == xyz["F2"][0] > xyz["A1"][0] == xyz["A2"][0]  # x forward
     restrained = {(e.grid, e.components) for e in model.spc_entries(model.case.spc)}
     assert restrained == {(g, "123") for g in slippers.values()}
@@ -172,7 +177,8 @@ def test_deck_is_small_field_nastran(design):
     assert "$ sledyne units = in-lbf-s" in text.splitlines()
     for line in bulk[:-1]:
         if not line.startswith("$"):
-            assert "," not in line and "*" not in line[:8]  # no free or large field
+            assert "," not in line
+            assert "*" not in line[:8]  # no free or large field
 
 
 def test_real_fields_round_trip(design):

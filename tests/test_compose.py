@@ -49,7 +49,8 @@ def test_redis_persists_and_never_evicts():
 
 def test_the_worker_service_scales():
     worker = SERVICES["worker"]
-    assert "container_name" not in worker and "ports" not in worker
+    assert "container_name" not in worker
+    assert "ports" not in worker
     assert worker["command"][:2] == ["sledyne", "worker"]
 
 
@@ -62,7 +63,8 @@ def test_sledyne_commands_parse_with_our_cli():
         args = parse(command[1:])
         assert args.command == command[1], name
     api = parse(commands["api"][1:])
-    assert api.host == "0.0.0.0" and api.no_viewer  # the viewer is its own service
+    assert api.host == "0.0.0.0"
+    assert api.no_viewer  # the viewer is its own service
 
 
 def test_ports_and_urls_agree():
@@ -82,13 +84,15 @@ def test_environment_names_settings_and_services():
     for name in ("api", "worker", "viewer"):
         env = SERVICES[name]["environment"]
         for key in env:
-            assert key.startswith("SLEDYNE_") and key.removeprefix("SLEDYNE_").lower() in fields, key
+            assert key.startswith("SLEDYNE_"), key
+            assert key.removeprefix("SLEDYNE_").lower() in fields, key
         assert env["SLEDYNE_BROKER_URL"].startswith("redis://redis:")
         db = env["SLEDYNE_DATABASE_URL"]
         user, password, database = re.match(r"postgresql://(\w+):(\w+)@postgres:5432/(\w+)$", db).groups()
         pg = SERVICES["postgres"]["environment"]
         assert (pg["POSTGRES_USER"], pg["POSTGRES_PASSWORD"], pg["POSTGRES_DB"]) == (user, password, database)
-        assert any(v.endswith(":/data") for v in SERVICES[name]["volumes"]) and env["SLEDYNE_DATA_DIR"] == "/data"
+        assert any(v.endswith(":/data") for v in SERVICES[name]["volumes"])
+        assert env["SLEDYNE_DATA_DIR"] == "/data"
         assert set(SERVICES[name]["depends_on"]) >= ({"api"} if name == "viewer" else {"redis", "postgres"})
 
 
@@ -109,7 +113,8 @@ def test_the_dockerfile_copies_the_packages_and_runs_our_cli():
     assert {p.rstrip("*") for p in packages} <= copied
     assert {"pyproject.toml"} <= copied
     cmd = json.loads(re.search(r"^CMD (\[.*\])$", dockerfile, re.MULTILINE).group(1))
-    assert cmd[0] == "sledyne" and parse(cmd[1:]).command == "serve"
+    assert cmd[0] == "sledyne"
+    assert parse(cmd[1:]).command == "serve"
     ignored = (ROOT / ".dockerignore").read_text().split()
     assert {".git", ".venv"} <= set(ignored)
 

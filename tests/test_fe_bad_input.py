@@ -95,5 +95,6 @@ def test_cli_prints_one_line_and_exit_status_2(tmp_path):
     path.write_text(bad("PSHELL  3       9       0.1     9", "PSHELL  3       9       0.0     9"))
     proc = subprocess.run([sys.executable, "-m", "cli", "static", str(path)], capture_output=True, text=True)
     assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr and proc.stdout == ""
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
     assert proc.stderr.startswith("sledyne static: error: PSHELL")

@@ -28,7 +28,8 @@ def test_cantilever_converges_from_both_sides():
     expected = euler_bernoulli_hz(CANTILEVER_BETA_L, 20.0)
     consistent = solve_modes(model, 4, system=assemble(model, lumped_mass=False)).frequencies_hz
     lumped = solve_modes(model, 4, system=assemble(model, lumped_mass=True)).frequencies_hz
-    assert np.all(consistent > expected) and np.all(lumped < expected)
+    assert np.all(consistent > expected)
+    assert np.all(lumped < expected)
 
 
 def test_free_free_beam():

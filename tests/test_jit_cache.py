@@ -25,7 +25,8 @@ def test_caches_are_dropped_once_for_new_sources_and_kept_while_they_stay(tmp_pa
     cache = root / "ride/integrators/__pycache__"
     (cache / "g-3.py311.nbi").write_bytes(b"compiled")
     assert drop_stale_caches(root, PACKAGES) == []  # same sources: numba's files are kept
-    assert (cache / "g-3.py311.nbi").exists() and (cache / MARKER).exists()
+    assert (cache / "g-3.py311.nbi").exists()
+    assert (cache / MARKER).exists()
     (root / "ride" / "kernel.py").write_text("x = 2\n")  # a callee edited, the caller's file not
     assert [p.name for p in drop_stale_caches(root, PACKAGES)] == ["g-3.py311.nbi"]
     assert not (cache / "g-3.py311.nbi").exists()

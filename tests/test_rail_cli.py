@@ -46,14 +46,16 @@ def test_sledyne_csv_and_summary(tmp_path, capsys):
         == 0
     )
     r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert r["n_stations"] == 4923 and r["tracks"] == ["right", "left"]
+    assert r["n_stations"] == 4923
+    assert r["tracks"] == ["right", "left"]
     assert r["seed"] == {"entropy": 1, "spawn_key": []}
     assert set(r["statistics"]["right"]) == {"count", "mean", "std", "min", "max"}
     assert r["checks"]["segment_draws"]["draws"] == sum(
         len(s) for s in r["checks"]["segments_first_realization"].values()
     )
     rows = list(csv.reader(out.open()))
-    assert rows[0] == ["station", "right", "left"] and len(rows) == 4924
+    assert rows[0] == ["station", "right", "left"]
+    assert len(rows) == 4924
     assert float(rows[2][0]) == pytest.approx(49224 / 4923)
     assert any("RECONSTRUCTED" in n for n in r["notes"])
 
@@ -63,7 +65,8 @@ def test_montecarlo_histogram_check_and_slipper_columns(tmp_path, capsys):
     assert run(["--kind", "montecarlo", "--seed", "3", "--realizations", "6", "--csv", str(out), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     h = r["checks"]["histogram"]
-    assert sum(h["observed"]) == 6 * 4 * 4923 and 0.0 <= h["p_value"] <= 1.0
+    assert sum(h["observed"]) == 6 * 4 * 4923
+    assert 0.0 <= h["p_value"] <= 1.0
     assert any("ASSUMPTION" in n for n in r["notes"])  # no --vmax: the assumed value, said so
     assert next(csv.reader(out.open())) == ["station", "F1", "F2", "A1", "A2"]
 
@@ -74,7 +77,9 @@ def test_montecarlo_rail_text_output(capsys):
         == 0
     )
     text = capsys.readouterr().out
-    assert "tracks right, left" in text and "chi2" in text and "VAL +0.7" in text
+    assert "tracks right, left" in text
+    assert "chi2" in text
+    assert "VAL +0.7" in text
 
 
 def test_psd_check_in_summary(capsys):
@@ -90,7 +95,9 @@ def test_measured_from_file(tmp_path, capsys):
     f.write_text("station,right,left\n" + "\n".join(f"{a},{np.sin(a / 900)},0" for a in x) + "\n")
     assert run(["--kind", "measured", "--input", str(f), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["kind"] == "measured" and r["seed"] is None and r["n_stations"] == 4923
+    assert r["kind"] == "measured"
+    assert r["seed"] is None
+    assert r["n_stations"] == 4923
 
 
 def test_spec_file(tmp_path, capsys):

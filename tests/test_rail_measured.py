@@ -27,7 +27,9 @@ def test_sinusoid_round_trip(tmp_path):
         np.column_stack([x, a * np.sin(2 * np.pi * x / lam_r), a * np.cos(2 * np.pi * x / lam_l)]),
     )
     p = build_profile(MeasuredProfileSpec(path=str(f)), **RUN)
-    assert p.kind == "measured" and p.tracks == ("right", "left") and p.seeds == ()
+    assert p.kind == "measured"
+    assert p.tracks == ("right", "left")
+    assert p.seeds == ()
     xs = np.arange(p.n_stations) * p.spacing
     # Straight-line interpolation error bound: h^2/8 * max|y''| = h^2/8 * a (2 pi / lambda)^2.
     tol_l = h**2 / 8 * a * (2 * np.pi / lam_l) ** 2
@@ -58,7 +60,8 @@ def test_comments_blank_lines_and_header_case(tmp_path):
     f = tmp_path / "c.csv"
     f.write_text("# survey 2024\n\n Station , Right , LEFT \n0,0,0\n# mid comment\n10,1,2\n")
     s = read_csv(f)
-    assert s.station.tolist() == [0.0, 10.0] and s.left.tolist() == [0.0, 2.0]
+    assert s.station.tolist() == [0.0, 10.0]
+    assert s.left.tolist() == [0.0, 2.0]
 
 
 BAD = [

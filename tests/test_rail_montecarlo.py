@@ -47,7 +47,9 @@ def test_lookup_table_is_exact_inverse_transform():
     for j, (v, f) in enumerate(zip(table1().val, table1().freq, strict=True)):
         assert np.count_nonzero(lut == v) == f, j
     # U' < cumulative FREQ_j picks interval j: the first 3 values are VAL_1 = -1.0, etc.
-    assert np.all(lut[:3] == -1.0) and lut[3] == -0.9 and np.all(np.diff(lut) >= 0)
+    assert np.all(lut[:3] == -1.0)
+    assert lut[3] == -0.9
+    assert np.all(np.diff(lut) >= 0)
 
 
 def test_slipper_profiles_are_independent_and_white():

@@ -70,7 +70,8 @@ def test_numbers_do_not_depend_on_blocks_or_threads():
     a = psd.psd_heights(p, st, coherence=0.4, block=16)
     b = psd.psd_heights(p, st, coherence=0.4, block=5, threads=1)
     c = psd.psd_heights(p, st, coherence=0.4, block=3, threads=3)
-    assert np.array_equal(a, b) and np.array_equal(a, c)
+    assert np.array_equal(a, b)
+    assert np.array_equal(a, c)
 
 
 def _grid():
@@ -114,7 +115,8 @@ def test_welch_psd_inside_chi_square_bounds(random_amplitude):
     plan = psd_plan(spec, IN, run_grid(**_grid()))
     p = build_profile(spec, **RUN, n_realizations=64)
     c = psd_check(p, spec.spectrum(IN), plan.band, plan.target_variance, level=0.99)
-    assert c["welch_dof"] == 1024 and c["welch_bins_checked"] > 100
+    assert c["welch_dof"] == 1024
+    assert c["welch_bins_checked"] > 100
     assert c["welch_fraction_inside"] >= 0.95
     assert c["welch_median_ratio"] == pytest.approx(1.0, abs=0.03)
 
@@ -157,7 +159,8 @@ def test_user_table_sampling_fra_reproduces_fra_variance():
     plan = psd_plan(table, IN, run_grid(**_grid()))
     assert plan.target_variance == pytest.approx(float(fra.integral(w[0], w[-1])), rel=2e-3)
     p = build_profile(table, **RUN)
-    assert p.kind == "psd" and p.heights.shape == (1, 2, 4923)
+    assert p.kind == "psd"
+    assert p.heights.shape == (1, 2, 4923)
 
 
 def test_ensemble_realization_can_be_rebuilt_alone():

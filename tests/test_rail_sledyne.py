@@ -29,9 +29,11 @@ def test_thesis_run_has_4923_stations_in_every_unit_system(units):
 def test_forward_slipper_coverage_extends_the_profile_when_l_exceeds_100ft():
     # in-lbf-s: spacing = 49224/4923 in; the last SLEDYNE station is at 49224 - spacing.
     g = thesis_grid(velocity=24000.0, duration=2.001, units="in-lbf-s", slipper_offset_forward=60.0)
-    assert g.n_stations == 4923 and len(g.notes) == 1
+    assert g.n_stations == 4923
+    assert len(g.notes) == 1
     long = thesis_grid(velocity=24000.0, duration=2.001, units="in-lbf-s", slipper_offset_forward=1250.0)
-    assert long.n_stations > 4923 and long.nc == 4923
+    assert long.n_stations > 4923
+    assert long.nc == 4923
     assert long.length >= 48024.0 + 1250.0
     assert (long.n_stations - 2) * long.spacing < 48024.0 + 1250.0  # not longer than needed
     assert "extended" in long.notes[-1]
@@ -69,7 +71,8 @@ def _thesis_loop(mset, n_stations, rng):
 def test_fixed_seed_profile_follows_the_thesis_procedure():
     spec = SledyneProfileSpec(vmax=0.1, seed=12345)
     p = build_profile(spec, velocity=24000.0, duration=2.001, units="in-lbf-s")
-    assert p.heights.shape == (1, 2, 4923) and p.tracks == ("right", "left")
+    assert p.heights.shape == (1, 2, 4923)
+    assert p.tracks == ("right", "left")
     assert p.spacing == pytest.approx(49224.0 / 4923)
     mset = load_reconstructed()
     rng = np.random.default_rng(np.random.SeedSequence(12345))
@@ -77,7 +80,8 @@ def test_fixed_seed_profile_follows_the_thesis_procedure():
     assert np.array_equal(p.heights[0, 0], 0.1 * right)
     assert np.array_equal(p.heights[0, 1], 0.1 * left)  # left rail continues the same stream
     _, seq = sledyne_heights(mset, 0.1, 4923, seed_states(p.seeds), record_sequence=True)
-    assert [j for j in seq[0, 0] if j] == seq_r and [j for j in seq[0, 1] if j] == seq_l
+    assert [j for j in seq[0, 0] if j] == seq_r
+    assert [j for j in seq[0, 1] if j] == seq_l
     # The profile is the segments end to end: each block starts with a segment's 0.
     starts = np.concatenate([[0], np.cumsum([mset.lengths[j - 1] for j in seq_r])[:-1]])
     assert np.all(p.heights[0, 0, starts] == 0.0)
@@ -94,7 +98,8 @@ def test_segment_draws_are_uniform_over_the_ten_segments():
 
     _, seq = sledyne_heights(mset, 1.0, 4923, child_states(2, (), 0, 3000), record_sequence=True)
     s = seq[seq > 0]
-    assert s.min() == 1 and s.max() == 10
+    assert s.min() == 1
+    assert s.max() == 10
     counts = np.bincount(s, minlength=11)[1:]
     p = stats.chisquare(counts).pvalue
     assert p > 1e-3
@@ -144,4 +149,5 @@ def test_threaded_slices_match_the_per_realization_loop(monkeypatch):
     for r in (0, 15, 16, 31, 32, 47):
         rng = np.random.default_rng(np.random.SeedSequence(4, spawn_key=(r,)))
         (right, _), (left, _) = _thesis_loop(mset, 700, rng)
-        assert np.array_equal(h[r, 0], right) and np.array_equal(h[r, 1], left)
+        assert np.array_equal(h[r, 0], right)
+        assert np.array_equal(h[r, 1], left)

@@ -71,7 +71,8 @@ def test_seed_argument_overrides_the_spec():
     spec = SledyneProfileSpec(vmax=0.1, seed=1)
     a = build_profile(spec, **RUN, seed=2)
     b = build_profile(SledyneProfileSpec(vmax=0.1, seed=2), **RUN)
-    assert np.array_equal(a.heights, b.heights) and a.seeds == (SeedRecord(2),)
+    assert np.array_equal(a.heights, b.heights)
+    assert a.seeds == (SeedRecord(2),)
 
 
 @pytest.mark.parametrize(
@@ -102,13 +103,15 @@ def test_profile_covers_the_forward_slippers():
 
 def test_stations_instead_of_a_run():
     p = build_profile(PsdProfileSpec(fra_class=4, seed=1), stations=3000, units="m-N-s")
-    assert p.n_stations == 3000 and p.spacing == pytest.approx(0.3048 / 1.2)
+    assert p.n_stations == 3000
+    assert p.spacing == pytest.approx(0.3048 / 1.2)
 
 
 def test_measured_ensemble_broadcasts_without_seeds():
     rows = [(0.0, 0.0, 0.0), (1e5, 1.0, -1.0)]
     p = build_profile({"kind": "measured", "rows": rows}, **RUN, n_realizations=3)
-    assert p.heights.shape == (3, 2, 4923) and p.seeds == ()
+    assert p.heights.shape == (3, 2, 4923)
+    assert p.seeds == ()
     assert np.array_equal(p.heights[0], p.heights[2])
 
 

@@ -20,7 +20,8 @@ def test_table1_counts_and_intervals():
     assert len(h.freq) == 18
     assert h.total == 430
     assert np.all(h.high[:-1] == h.low[1:])  # contiguous, left-closed intervals
-    assert h.low[0] == -1.0 and h.high[-1] == 0.75
+    assert h.low[0] == -1.0
+    assert h.high[-1] == 0.75
     assert np.all((h.val >= h.low) & (h.val <= h.high))
     assert "Tischler" in table1_data()["source"]
 
@@ -57,7 +58,8 @@ def test_interval_index_edges():
     assert h.interval_index(-0.95) == 1  # left-closed
     assert h.interval_index(0.0) == 10
     assert h.interval_index(0.7499) == 17
-    assert h.interval_index(0.75) == -1 and h.interval_index(-1.01) == -1
+    assert h.interval_index(0.75) == -1
+    assert h.interval_index(-1.01) == -1
 
 
 def test_chi_square_matches_scipy():
@@ -65,7 +67,8 @@ def test_chi_square_matches_scipy():
     stat, dof, p = chi_square(counts)
     ref = stats.chisquare(counts, counts.sum() * table1().pmf)
     assert dof == 17
-    assert stat == pytest.approx(ref.statistic) and p == pytest.approx(ref.pvalue)
+    assert stat == pytest.approx(ref.statistic)
+    assert p == pytest.approx(ref.pvalue)
 
 
 def test_assumed_vmax_is_converted_explicitly():
@@ -88,7 +91,8 @@ def test_reconstructed_segments_lengths_and_starts():
     assert m.lengths == THESIS_SEGMENTS
     assert all(s[0] == 0.0 for s in m.segments)
     # Normalized by V_max = max |V_i|: inside [-1, 1] with the extreme at -1 exactly.
-    assert m.values.min() == -1.0 and np.abs(m.values).max() == 1.0
+    assert m.values.min() == -1.0
+    assert np.abs(m.values).max() == 1.0
 
 
 def test_reconstructed_is_labelled_a_reconstruction():
