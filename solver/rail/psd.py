@@ -1,51 +1,11 @@
 """PSD rail profiles (beyond the thesis): FRA track classes 1–6 or a user's spectrum.
 
-Spectrum. The FRA vertical-profile ("surface") spectrum of track class c (1 … 6),
-
-    S_v(Ω) = k · A_v · Ω_c² / (Ω² (Ω² + Ω_c²)),   k = 0.25,  Ω_c = 0.8245 rad/m,
-
-with Ω the angular wavenumber in rad/m, A_v in cm²·rad/m and S_v in cm²/(rad/m). We take it as
-a ONE-SIDED density in Ω: σ² = ∫ S_v dΩ over Ω > 0. Over a band [Ω₁, Ω₂] that integral is
-
-    σ² = k A_v [ (1/Ω₁ − 1/Ω₂) − (1/Ω_c)(atan(Ω₂/Ω_c) − atan(Ω₁/Ω_c)) ].
-
-Class parameters A_v (cm²·rad/m) = 1.2107, 1.0181, 0.6816, 0.5376, 0.2095, 0.0339 for classes
-1–6. They are the values of the secondary literature (Garg & Dukkipati, *Dynamics of Railway
-Vehicle Systems*, 1984; Zhai, *Vehicle–Track Coupled Dynamics*), which cite the FRA/ENSCO fits
-(Hamid et al., *Analytical Descriptions of Track Geometry Variations*, DOT/FRA/ORD-83/03.1,
-1983); the primary report was not available to check. Corroboration: PlatypusBytes/ROSE
-(rose/model/irregularities.py) defaults to A_v = 2.095e-5 m²·rad/m (= class 5's 0.2095 cm²·rad/m)
-with Ω_c = 0.8242 rad/m, but synthesizes with √(4 S ΔΩ), i.e. twice our variance for the same
-S: conventions differ between codes, so ours is stated here and tested (variance in closed form).
-
-Band. The spectra are commonly quoted as valid for wavelengths 1.524–304.8 m (5–1000 ft); that
-is the default band, converted to the model's length unit. The band's short end may not go below
-two station spacings (Nyquist); the default is clipped there with a note.
-
-A user's spectrum: a table of (Ω, S) in model units — Ω in rad/length, S one-sided in
-length²/(rad/length) — interpolated log-log between points (power laws, integrated exactly) and
-zero outside the table.
-
-Synthesis (Shinozuka & Jan 1972, spectral representation): on the FFT grid Ω_k = 2πk/(MΔ),
-
-    y(x) = Σ_k √(2 P_k) · a_k cos(Ω_k x + φ_k),   P_k = ∫ S dΩ over bin k ∩ band,
-
-with φ_k uniform on [0, 2π) and a_k = 1 (default) or Rayleigh with E[a_k²] = 1
-(``random_amplitude``: a Gaussian process for every record length). The coefficient
-c_k = a_k e^{iφ_k} is drawn without trigonometry: a point (u, v) uniform in (−1, 1)², kept when
-s = u² + v² < 1, gives the uniform phasor (u + iv)/√s, or Marsaglia's polar complex normal
-(u + iv)·√(−ln s / s). Integrating S over each bin
-(instead of S(Ω_k)·ΔΩ) makes Σ P_k equal the band's closed-form σ² exactly, however steep S is at
-the long-wavelength end. M ≥ stations is an FFT-friendly length; the profile is the first
-n_stations values of the M-periodic sum, evaluated by one inverse real FFT per track.
-
-Left/right coherence γ ∈ [0, 1] (coherency, the same at every Ω; magnitude-squared coherence γ²):
-the left rail's coefficient is γ·c_right + √(1 − γ²)·c_independent, which keeps its spectrum and
-gives E[c_right c_left*] = γ. γ = 0: independent rails; γ = 1: identical rails.
-
-Random numbers: per realization, the PCG64 stream's 64-bit outputs in this order — for the
-right rail, bin by bin, outputs until one gives a kept point (u from the low 32 bits, v from the
-high 32 bits); then the same for the left rail's independent coefficients.
+The FRA vertical-profile spectrum, taken ONE-SIDED in the angular wavenumber Ω (σ² = ∫ S dΩ over
+Ω > 0), or a user's table of (Ω, S) interpolated log-log, is synthesized by the spectral
+representation (Shinozuka & Jan 1972) with random phases, over a band of wavelengths no shorter
+than two station spacings, with an optional left/right coherence. The spectrum, its parameters
+and their sources, the band, the synthesis and the order of the random numbers are stated in
+docs/rail-roughness.md §6 (and summarized in docs/design.md §6).
 """
 
 from __future__ import annotations

@@ -1,29 +1,10 @@
 """The RECONSTRUCTED 430-point Holloman rail-roughness set, and the script that made it.
 
-The thesis (§IV) used 430 rail-height measurements over 400 ft of the Holloman track, split into
-ten segments of 41, 61, 48, 40, 44, 36, 31, 21, 63 and 45 measurements, each starting at 0. It
-prints only their histogram (Table 1). The measurements are not public, so this module builds a
-stand-in that keeps everything the thesis does state, exactly:
-
-* the histogram: FREQ_j values in each interval [low_j, high_j) of Table 1;
-* the segments: the ten lengths, in order, each starting with the value 0 exactly;
-* the normalization: values are V_i / V_max in [-1, 1], and one of them is -1 exactly
-  (V_max is the largest |V_i|; Table 1's extreme interval is the negative one).
-
-What the thesis does not state is the order of the values along the rail. A real rail is
-spatially correlated, not white noise, so the order is taken from a Gaussian AR(1) series per
-segment (correlation ρ = 0.9 between neighbouring measurements; 430 points over 400 ft put them
-~0.93 ft apart, so the correlation length is −0.93 ft / ln ρ ≈ 9 ft, about two 52-in rail
-fixture spacings — a plausible, assumed choice, not data). The series starts each segment at the
-Gaussian quantile of the value 0, and the 420 non-start values of the target set are assigned by
-rank to the 420 non-start points of the series (rank, or "translation", mapping: it keeps the
-histogram exactly and the series' rank correlation). The target values are spread evenly inside
-each interval: low + (k + ½)·width/FREQ_j, k = 0 … FREQ_j − 1 (the extreme interval uses
-low + k·width/FREQ_j, which gives the −1), plus ten exact zeros for the segment starts in the
-[−0.05, 0.05) interval.
-
-The result is deterministic: the uniforms are the raw PCG64 stream of ``SeedSequence(1980)``
-(NumPy guarantees that stream across versions) turned into normals by ``scipy.special.ndtri``.
+The thesis (§IV) used 430 rail-height measurements over 400 ft of the Holloman track in ten
+segments, but prints only their histogram (Table 1); the measurements are not public. This module
+builds a deterministic stand-in that keeps exactly what the thesis states (the histogram, the ten
+segment lengths each starting at 0, the normalization with one value at -1) and orders the values
+along the rail by an assumed Gaussian AR(1) correlation; the method is in docs/rail-roughness.md §3.
 Run ``python -m solver.rail.reconstruct`` to rewrite ``solver/data/holloman_reconstructed.json``,
 ``--check`` to verify the shipped file is what this script makes.
 
