@@ -2,7 +2,7 @@
 
 ``archive_backends`` defines the archive fixtures (``settings``: an empty archive on SQLite and on
 PostgreSQL; ``archive``: that archive opened), loaded as a plugin for every test module. The helper
-modules beside this file (``archive_backends``, ``service_fixtures``, ``study_fixtures``,
+modules beside this file (``archive_backends``, ``service_support``, ``study_support``,
 ``web_support``) also hold plain functions and constants, which tests import as usual.
 """
 

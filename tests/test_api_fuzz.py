@@ -11,7 +11,7 @@ import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import content_type_conformance, status_code_conformance
-from service_fixtures import api_client, http_study, upload_deck
+from service_support import api_client, http_study, upload_deck
 
 from archive.execute import work
 from archive.reduce import reduce

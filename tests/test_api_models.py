@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from service_fixtures import DECK, SLIPPER_GRIDS, api_client, upload_deck
+from service_support import DECK, SLIPPER_GRIDS, api_client, upload_deck
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from service_fixtures import api_client, http_study, upload_deck
+from service_support import api_client, http_study, upload_deck
 
 from archive.execute import work
 from archive.queue import WORK_ON_STUDY

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from study_fixtures import small_study
+from study_support import small_study
 
 from archive.execute import execute, work, worker_name
 from archive.records import RunStatus

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from study_fixtures import small_study
+from study_support import small_study
 
 from solver.fe.modal_model import slipper_constraints
 from solver.fe.static import solve_static

@@ -9,7 +9,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from study_fixtures import EXAMPLES, small_study
+from study_support import EXAMPLES, small_study
 
 from solver.fe.bdf import read_bdf
 from solver.fe.modal_model import slipper_constraints

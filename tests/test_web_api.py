@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from service_fixtures import DECK, api_client
+from service_support import DECK, api_client
 from web_support import SLIPPERS
 
 from archive.execute import work
@@ -94,8 +94,8 @@ def test_a_study_run_by_the_cli_gives_its_model_slippers_over_http(api):
     """``sledyne study`` names the model by file in its spec; the archive reference (and so the
     model the viewer lists) is only in its runs' inputs."""
     import yaml
-    from service_fixtures import SLIPPER_GRIDS
-    from study_fixtures import small_study
+    from service_support import SLIPPER_GRIDS
+    from study_support import small_study
 
     from archive.submission import submit
     from solver.study.spec import StudySpec

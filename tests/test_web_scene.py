@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from study_fixtures import EXAMPLES
+from study_support import EXAMPLES
 from web_support import SLIPPERS, build_archive, session_on_server
 
 from solver.fe.assembly import assemble

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from service_fixtures import (
+from service_support import (
     DECK,
     Processes,
     RedisServer,

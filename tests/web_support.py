@@ -7,7 +7,7 @@ import contextlib
 from pathlib import Path
 
 import yaml
-from study_fixtures import EXAMPLES, small_study
+from study_support import EXAMPLES, small_study
 
 SLIPPERS = {"F1": 61, "F2": 63, "A1": 11, "A2": 13}
 

@@ -1,4 +1,4 @@
-"""Fixtures for the service tests (not tests themselves): an API app on a fresh archive with a
+"""Helpers for the service tests (not tests, not fixtures): an API app on a fresh archive with a
 recording stand-in for the broker, a real ``redis-server`` on a free port, real Celery worker
 processes and a real ``sledyne serve``, each started and stopped by the test that needs it."""
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from study_fixtures import EXAMPLES, small_study
+from study_support import EXAMPLES, small_study
 
 ROOT = Path(__file__).resolve().parents[1]
 DECK = EXAMPLES / "mx_forebody_a.bdf"
