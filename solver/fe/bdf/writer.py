@@ -5,8 +5,12 @@ SPC, LOAD and METHOD, then ``BEGIN BULK`` … ``ENDDATA``. Every bulk card is wr
 format (UM §2.4.1.1: ``NAME*``, four 16-column fields per line, lines in pairs, each pointing to the
 next by a unique label), and every real with as many digits as 16 columns hold, using NASTRAN's
 implied exponent (``-1.23456789012+3``), so that reading the deck back gives every number to 12 or
-13 significant digits (5e-12 relative at worst for magnitudes 1e-9 … 1e10, 5e-11 out to 1e±99). Cards are chosen to keep each formulation: QDMEM, QDMEM1, QDMEM2 and TRMEM go back
-as NASTRAN-95 membrane cards with their own properties; everything else is MSC/COSMIC style.
+13 significant digits (5e-12 relative at worst for magnitudes 1e-9 … 1e10, 5e-11 out to 1e±99).
+Cards are chosen to keep each formulation: QDMEM, QDMEM1, QDMEM2 and TRMEM go back as NASTRAN-95
+membrane cards with their own properties; everything else is MSC/COSMIC style.
+
+``real_field`` is the project's one NASTRAN number formatter; ``small_field_card`` writes the
+small-field cards of a hand-made deck with it (the bundled sled's, ``examples/mx_forebody``).
 """
 
 from __future__ import annotations
