@@ -117,21 +117,19 @@ class Card:
         return typed(self.raw(position))
 
     def integer(self, position: int, what: str, default=_REQUIRED) -> int | None:
-        text = self.raw(position)
-        if not text:
-            return self._missing(position, what, default)
-        value = parse_integer(text)
-        if value is None:
-            raise self.error(f"{what}: expected an integer, got {text!r}", position)
-        return value
+        return self._parsed(position, what, default, parse_integer, "an integer")
 
     def real(self, position: int, what: str, default=_REQUIRED) -> float | None:
+        return self._parsed(position, what, default, parse_real, "a real number")
+
+    def _parsed(self, position: int, what: str, default, parse, expected: str):
+        """The field parsed, ``default`` when blank; an error naming the field when it is not ``expected``."""
         text = self.raw(position)
         if not text:
             return self._missing(position, what, default)
-        value = parse_real(text)
+        value = parse(text)
         if value is None:
-            raise self.error(f"{what}: expected a real number, got {text!r}", position)
+            raise self.error(f"{what}: expected {expected}, got {text!r}", position)
         return value
 
     def text(self, position: int, what: str, default=_REQUIRED) -> str | None:
