@@ -33,6 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from solver.ride.driver import ride, simulate  # noqa: E402
+from solver.ride.integrators.converged import ConvergedOptions  # noqa: E402
+from solver.ride.integrators.sledyne import SledyneOptions  # noqa: E402
 from solver.ride.spec import prepare  # noqa: E402
 
 SPEC = ROOT / "examples" / "thesis_baseline_ride.yaml"
@@ -212,7 +214,7 @@ def sensitivity(prep) -> dict:
         thr: float(base.history.t[np.argmax(diff > thr * scale)]) if (diff > thr * scale).any() else None
         for thr in (1e-9, 1e-6, 1e-3)
     }
-    conv = ride(prep.system, prep.profile, history_every=0, **{**kw, "integrator": "converged", "max_refinements": 3})
+    conv = ride(prep.system, prep.profile, history_every=0, **{**kw, "integrator": ConvergedOptions(max_refinements=3)})
     out = {
         "peaks": {n: base.peaks[n].force for n in base.peaks},
         "peaks_after_1e-12_in": {n: moved.peaks[n].force for n in moved.peaks},
@@ -242,8 +244,8 @@ def ensemble_convergence(rides: int, threads: int | None) -> dict:
     prep = baseline(rides)
     kw = prep.ride_kwargs()
     t = time.perf_counter()
-    conv, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "integrator": "converged",
-                       "max_refinements": 2, "min_refinements": 2, "tolerance": 0.0})  # fmt: skip
+    h_to_h4 = ConvergedOptions(max_refinements=2, min_refinements=2)  # all three levels, whatever the changes
+    conv, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "integrator": h_to_h4})
     conv_s = time.perf_counter() - t
     levels = [np.array(lv["peak_forces"]) for lv in conv.integration.levels]  # h, h/2, h/4
     finest = levels[-1]
@@ -268,7 +270,8 @@ def ensemble_convergence(rides: int, threads: int | None) -> dict:
         " ".join(f"{n} {m:.0f}" for n, m in zip(names, finest.mean(axis=0), strict=True)),
     )
     for sps in (10, 20, 40, 80):
-        ens, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "steps_per_station": float(sps)})
+        sledyne = SledyneOptions(steps_per_station=float(sps))
+        ens, _ = simulate(prep.system, prep.profile, threads=threads, **{**kw, "integrator": sledyne})
         c, e = _mean_change(ens.peak_force, finest)
         out["sledyne"][sps] = {"mean_peak": ens.peak_force.mean(axis=0).tolist(), "vs_converged": c.tolist(),
                                "se": e.tolist()}  # fmt: skip

@@ -173,7 +173,7 @@ def _ensemble(args, prep, ens, elapsed) -> int:
         "peak_force": stats,
         "peak_forces": pf.tolist(),
         "peak_times": ens.peak_time.tolist(),
-        "max_node_acceleration": ens.node_max[:, 0].tolist(),
+        "max_node_acceleration": ens.node_max_value.tolist(),
         "seeds": ens.seeds,
         "integrator": {
             "method": ens.integration.method,

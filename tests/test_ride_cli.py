@@ -94,6 +94,32 @@ def test_schema_ride_is_json_schema():
     assert out.returncode == 0
     schema = json.loads(out.stdout)
     assert {"slippers", "velocity", "duration", "profile"} <= set(schema["required"])
+    methods = schema["properties"]["integrator"]["discriminator"]["mapping"]
+    assert set(methods) == {"sledyne", "converged"}
+
+
+def test_integrator_documents_old_and_new():
+    """The integrator field is a union on ``method`` (SLEDYNE's when absent); the converged options
+    that documents written before it carried under ``sledyne`` are accepted and dropped."""
+    base = yaml.safe_load((ROOT / "examples" / "thesis_baseline_ride.yaml").read_text())
+    base.pop("integrator")
+
+    def integrator(doc=None):
+        return RideSpec.model_validate(base if doc is None else dict(base, integrator=doc)).integrator
+
+    assert integrator().model_dump() == {"method": "sledyne", "steps_per_station": 10.0}
+    assert integrator({"steps_per_station": 20}).model_dump() == {"method": "sledyne", "steps_per_station": 20.0}
+    stored = {"method": "sledyne", "steps_per_station": 10.0, "tolerance": 0.005, "max_refinements": 5}
+    assert integrator(stored).model_dump() == {"method": "sledyne", "steps_per_station": 10.0}
+    converged = integrator({"method": "converged", "tolerance": 0.01})
+    assert (converged.tolerance, converged.max_refinements, converged.min_refinements) == (0.01, 5, 1)
+    for bad in (
+        {"method": "euler"},
+        {"method": "sledyne", "min_refinements": 2},
+        {"method": "converged", "tolerance": 0},
+    ):
+        with pytest.raises(ValueError, match="integrator"):
+            integrator(bad)
 
 
 @pytest.mark.parametrize(

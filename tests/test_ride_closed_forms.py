@@ -18,6 +18,7 @@ from solver.rail.profile import RailProfile
 from solver.ride.damping import appendix_a, realized_damping_ratios
 from solver.ride.driver import ride
 from solver.ride.equations import build_system
+from solver.ride.integrators.sledyne import SledyneOptions
 from solver.ride.synthetic import rigid_sled
 
 NAMES = ("F1", "F2", "A1", "A2")
@@ -179,7 +180,13 @@ def test_free_decay_damping_ratio_is_appendix_a(dof):
         zeta, wn = zp, math.sqrt(4 * k * LEVER**2 / I_SLED)
     duration = 12 * 2 * math.pi / wn
     res = ride(
-        system, flat_profile(), velocity=100.0, duration=duration, initial=y0, history_every=1, steps_per_station=40
+        system,
+        flat_profile(),
+        velocity=100.0,
+        duration=duration,
+        initial=y0,
+        history_every=1,
+        integrator=SledyneOptions(steps_per_station=40),
     )
     x = res.history.eta[:, 0 if dof == "bounce" else 1]
     zeta_m, wd_m = _decay(res.history.t, x)

@@ -12,6 +12,8 @@ from solver.rail.profile import RailProfile
 from solver.ride.driver import n_steps_for, node_bounds, ride, simulate, step_for
 from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity, build_system, pece_root_modulus
 from solver.ride.errors import RideDivergenceError, RideInputError
+from solver.ride.integrators.converged import ConvergedOptions
+from solver.ride.integrators.sledyne import SledyneOptions
 from solver.ride.synthetic import thesis_like_sled
 
 AB4_COEF = (55.0, -59.0, 37.0, -9.0)
@@ -55,11 +57,13 @@ def test_a_step_beyond_the_bound_is_refused_naming_the_fastest_motion():
     with pytest.raises(
         RideInputError, match=r"steps_per_station: the step h = .* too coarse for the sled on its slipper springs.*h ≤"
     ):
-        ride(system, prof, velocity=v, duration=0.1, steps_per_station=spp / 1.05)
-    ride(system, prof, velocity=v, duration=0.1, steps_per_station=spp * 1.05)
+        ride(system, prof, velocity=v, duration=0.1, integrator=SledyneOptions(steps_per_station=spp / 1.05))
+    ride(system, prof, velocity=v, duration=0.1, integrator=SledyneOptions(steps_per_station=spp * 1.05))
     # undamped, the scheme's slow growth of a purely oscillatory motion is refused well below 0.89
     with pytest.raises(RideInputError, match=r"would amplify a motion .*-fold over the \d+ steps"):
-        ride(rigid_system(k=1e5), prof, velocity=v, duration=0.1, steps_per_station=spp * 1.05)
+        ride(
+            rigid_system(k=1e5), prof, velocity=v, duration=0.1, integrator=SledyneOptions(steps_per_station=spp * 1.05)
+        )
 
 
 def test_sledyne_is_fourth_order_on_a_smooth_ride():
@@ -81,7 +85,7 @@ def test_sledyne_is_fourth_order_on_a_smooth_ride():
     for spp in (16, 32, 64, 128):
         h = 1.0 / (spp * 100.0)  # spacing 1, v = 100
         res = ride(system, flat_profile(), velocity=100.0, duration=round(0.2 / h) * h, initial=[z0, 0, 0, 0],
-                   history_every=1, steps_per_station=spp)  # fmt: skip
+                   history_every=1, integrator=SledyneOptions(steps_per_station=spp))  # fmt: skip
         errors.append(np.abs(res.history.eta[:, 0] - exact(res.history.t)).max())
         steps.append(h)
     slopes = np.diff(np.log(errors)) / np.diff(np.log(steps))
@@ -115,9 +119,10 @@ def test_converged_mode_locates_the_impact():
     y0 = [0.0, 0.0, -v0 / 2, v0 / (2 * LEVER)]
     m_eff = 1.0 / (1.0 / M_SLED + LEVER**2 / I_SLED)
     expected = v0 * math.sqrt(2 * k * m_eff) / 2
-    coarse = ride(system, flat_profile(), velocity=1000.0, duration=0.035, initial=y0, steps_per_station=1.5)
-    conv = ride(system, flat_profile(), velocity=1000.0, duration=0.035, initial=y0, steps_per_station=1.5,
-                integrator="converged", tolerance=1e-4, max_refinements=6)  # fmt: skip
+    coarse = ride(system, flat_profile(), velocity=1000.0, duration=0.035, initial=y0,
+                  integrator=SledyneOptions(steps_per_station=1.5))  # fmt: skip
+    conv = ride(system, flat_profile(), velocity=1000.0, duration=0.035, initial=y0,
+                integrator=ConvergedOptions(steps_per_station=1.5, tolerance=1e-4, max_refinements=6))  # fmt: skip
     assert abs(coarse.peaks["A1"].force / expected - 1) > 2e-3
     assert conv.peaks["A1"].force == pytest.approx(expected, rel=1e-4)
     assert conv.integration.error_estimate < 1e-4
@@ -138,7 +143,8 @@ def test_converged_mode_is_fourth_order_without_the_gap_on_a_rough_rail():
     )
     rng = np.random.default_rng(3)
     prof = RailProfile("rough", 10.0, rng.uniform(-0.02, 0.02, (1, 4, 400)), ("F1", "F2", "A1", "A2"))
-    res = ride(system, prof, velocity=24_000.0, duration=0.15, integrator="converged", tolerance=0.0, max_refinements=3)
+    every_level = ConvergedOptions(max_refinements=3, min_refinements=3)
+    res = ride(system, prof, velocity=24_000.0, duration=0.15, integrator=every_level)
     levels = res.integration.levels
     changes = np.array([lv["relative_change"] for lv in levels[1:]])
     assert changes[-1] < 1e-6
@@ -168,11 +174,13 @@ def test_a_realization_gives_the_same_bits_alone_and_in_a_batch():
     ens, _ = simulate(system, prof, velocity=24_000.0, duration=0.25)  # one batch of 16 lanes (padded)
     for r in range(prof.n_realizations):
         alone = ride(system, prof, realization=r, velocity=24_000.0, duration=0.25, history_every=0)
-        got = np.array([[p.force, p.time] for p in alone.peaks.values()])
-        assert np.array_equal(got, ens.peak[r][:, [0, 4]])
+        assert np.array_equal([p.force for p in alone.peaks.values()], ens.peak_force[r])
+        assert np.array_equal([p.time for p in alone.peaks.values()], ens.peak_time[r])
         assert np.array_equal(np.stack([p.accelerations for p in alone.peaks.values()]), ens.peak_acc[r])
     again, _ = simulate(system, prof, velocity=24_000.0, duration=0.25, threads=1, lanes=4)
-    assert np.array_equal(again.peak, ens.peak) and np.array_equal(again.node_max, ens.node_max)
+    for name in ("peak_force", "force_at_peak", "spring_at_peak", "damper_at_peak", "peak_time", "state_at_peak",
+                 "peak_acc", "node_max_value", "node_max_signed", "node_max_index", "node_max_time"):  # fmt: skip
+        assert np.array_equal(getattr(again, name), getattr(ens, name)), name
 
 
 def test_max_node_acceleration_is_the_max_over_the_history():
@@ -242,7 +250,8 @@ def test_an_ensemble_marks_the_diverged_realizations_and_rides_the_others():
     ens, _ = simulate(system, prof, velocity=24_000.0, duration=0.1, initial=y0)
     assert list(ens.status) == [0, 1, 0]
     assert ens.divergence[1].startswith("diverged at t = 0 s in the accelerations")
-    assert np.all(np.isfinite(ens.peak[[0, 2]]))
+    assert np.all(np.isfinite(ens.peak_force[[0, 2]]))
+    assert np.all(np.isfinite(ens.peak_acc[[0, 2]]))
 
 
 def test_per_thread_work_arrays_share_no_cache_line():

@@ -3,10 +3,9 @@
 The ensemble runs lane batches in threads of one process. NumPy places small arrays next to each
 other, so two threads' per-step scratch (the 8 shared time values, the segment indices, the
 observer's rows …) can sit on one cache line, and every step's write by one core then evicts the
-line from the other: false sharing. Measured on the 2-vCPU development VM, two threads gave 1.55×
-one thread while two processes gave 2.0×. Each array here is a view into a buffer with
-``PAD_BYTES`` of zeros on both sides (two 64-byte lines: adjacent-line prefetchers fetch in pairs),
-starting on a line boundary.
+line from the other: false sharing (what it cost: docs/ride.md). Each array here is a view into
+a buffer with ``PAD_BYTES`` of zeros on both sides (two 64-byte lines: adjacent-line prefetchers
+fetch in pairs), starting on a line boundary.
 """
 
 from __future__ import annotations

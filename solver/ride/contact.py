@@ -1,4 +1,4 @@
-"""The slipper in its gap: eqs. (16)-(19) with DESIGN.md §5's resolution of δ̄.
+"""The slipper in its gap: eqs. (16)-(19) with docs/design.md §5's resolution of δ̄.
 
 A slipper at lever ℓ_s moves vertically by u_s = z + ℓ_s θ. With Y_s the rail height under
 it, r = u_s − Y_s is its position relative to the railhead and g = ε/2 the half-gap:
@@ -72,7 +72,7 @@ def natural_slipper_force(r, rate, stiffness, damping, half_gap):
 
 @njit(cache=True, nogil=True, _nrt=False, inline="always")
 def without_sign_change(spring, total):
-    """DESIGN §5 option (off for thesis fidelity): the damper may not turn the contact force
+    """docs/design.md §5's option (off for thesis fidelity): the damper may not turn the contact force
     round, as a real slipper cannot pull on the rail. Returns the limited total (branch-free)."""
     up = (spring > 0.0) * 1.0
     down = (spring < 0.0) * 1.0

@@ -1,10 +1,11 @@
 """The ride driver: owns time, profiles, initial states, peaks and decimation (scipy ``_ivp`` style).
 
 ``simulate`` validates the run against the profile and the stability bound, prepares the kernel's
-inputs, splits the realizations into lane batches, hands each batch to the chosen integrator
-(``integrators.INTEGRATORS``; in threads, as the compiled code releases the GIL) and collects the
-observations into an ``EnsembleResult``. ``ride`` is one realization with histories; it raises
-``RideDivergenceError`` where an ensemble only marks the realization.
+inputs (a ``problem.RideProblem``), splits the realizations into lane batches, hands each batch to
+the integrator its options name (``INTEGRATORS``; in threads, as the compiled code releases the
+GIL), which collects the observations into an ``EnsembleResult`` (``problem.assemble``). ``ride``
+is one realization with histories; it raises ``RideDivergenceError`` where an ensemble only marks
+the realization.
 
 Time (thesis §III-IV): X̄(t) is the aft-most slipper's track position, X̄(t0) = start position;
 every slipper reads the profile at X̄ + (x_s − x_aft). SLEDYNE's step is h = Δ / (10 v) — ten
@@ -17,7 +18,7 @@ import math
 import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -25,28 +26,22 @@ from solver.rail.profile import RailProfile
 from solver.ride.buffers import private_zeros
 from solver.ride.equations import RideSystem, Velocity
 from solver.ride.errors import RideDivergenceError, RideInputError
-from solver.ride.kernel import N_SLOTS, O_CONTACT, O_IMPACTS, OBS_ROWS, profile_lanes
-from solver.ride.results import EnsembleResult, IntegrationReport, RideHistory, RideResult, divergence_message
+from solver.ride.integrators import converged, sledyne
+from solver.ride.integrators.converged import ConvergedOptions
+from solver.ride.integrators.sledyne import SledyneOptions
+from solver.ride.kernel import N_SLOTS, profile_lanes
+from solver.ride.problem import KernelInputs, LaneBatch, RideProblem
+from solver.ride.records import Modes, NodeBound, Sled, Slippers, Timeline
+from solver.ride.results import EnsembleResult, RideHistory, RideResult
 
 BATCH_LANES = 16  # lanes of a compiled ensemble batch (one variant is compiled per lane count)
 
-
-@dataclass(frozen=True)
-class KernelInputs:
-    """The kernel's parameters (kernel.py's docstring): 4-tuples per slipper slot, k-tuples per mode."""
-
-    slip: tuple
-    modal: tuple
-    sinv: tuple
-    node_bound: tuple  # (max_i|A_ij|, c_j, d_j) of node_bounds
-    nodes: np.ndarray  # the node matrix transposed, (k+2) × N
-    loads: np.ndarray
-    load_consts: np.ndarray
-    vel: np.ndarray
-    no_sign_change: bool
+# method -> integrate(problem, options, run_lanes, seeds): each integrator module's entry
+INTEGRATORS = {"sledyne": sledyne.integrate, "converged": converged.integrate}
+IntegratorChoice = SledyneOptions | ConvergedOptions
 
 
-def node_bounds(nodes_t: np.ndarray) -> tuple:
+def node_bounds(nodes_t: np.ndarray) -> NodeBound:
     """The observer's bounds on max_i |A_i·x| over the mass points (``kernel.observe_lanes``), from
     the node matrix transposed ((k+2) × N): (max_i|A_ij|, c, d) as three (k+2)-tuples.
 
@@ -61,7 +56,7 @@ def node_bounds(nodes_t: np.ndarray) -> tuple:
     signed = A * sign[:, None]
     centre = 0.5 * (signed.min(axis=0) + signed.max(axis=0))
     half_width = np.nextafter(np.abs(signed - centre).max(axis=0), np.inf)
-    return tuple(tuple(float(x) for x in v) for v in (np.abs(nodes_t).max(axis=1), centre, half_width))
+    return NodeBound(*(tuple(float(x) for x in v) for v in (np.abs(nodes_t).max(axis=1), centre, half_width)))
 
 
 def kernel_inputs(system: RideSystem, profile: RailProfile, velocity: Velocity) -> KernelInputs:
@@ -74,40 +69,41 @@ def kernel_inputs(system: RideSystem, profile: RailProfile, velocity: Velocity) 
         return tuple(values) + (fill,) * (N_SLOTS - S)
 
     sl = system.slippers
-    slip = (
-        slot((float(s.lever) for s in sl), 0.0),
-        slot((float(s.stiffness) for s in sl), 0.0),
-        slot((float(s.damping) for s in sl), 0.0),
-        slot((float(s.half_gap) for s in sl), 0.0),
-        slot((1.0 / s.stiffness for s in sl), 0.0),
-        slot((int(profile.track_of(s.name)) for s in sl), 0),
-        slot((float(s.offset) for s in sl), 0.0),
+    slippers = Slippers(
+        lever=slot((float(s.lever) for s in sl), 0.0),
+        stiffness=slot((float(s.stiffness) for s in sl), 0.0),
+        damping=slot((float(s.damping) for s in sl), 0.0),
+        half_gap=slot((float(s.half_gap) for s in sl), 0.0),
+        inv_stiffness=slot((1.0 / s.stiffness for s in sl), 0.0),
+        track=slot((int(profile.track_of(s.name)) for s in sl), 0),
+        offset=slot((float(s.offset) for s in sl), 0.0),
     )
     b0, b1 = coupling[0], coupling[1]
-    modal = tuple(
-        tuple(float(x) for x in arr)
-        for arr in (
-            system.modal_stiffness * dinv,  # ω_j²
-            system.modal_damping_coefficient * dinv,  # 2ξ_jω_j
-            system.modal_gravity_force * dinv,
-            b0,
-            b1,
-            dinv * b0,
-            dinv * b1,
-        )
+
+    def floats(arr):
+        return tuple(float(x) for x in arr)
+
+    modes = Modes(
+        omega_sq=floats(system.modal_stiffness * dinv),
+        damping=floats(system.modal_damping_coefficient * dinv),
+        gravity=floats(system.modal_gravity_force * dinv),
+        b0=floats(b0),
+        b1=floats(b1),
+        w0=floats(dinv * b0),
+        w1=floats(dinv * b1),
     )
     ld = system.loads
     nodes_t = np.ascontiguousarray(system.node_matrix.T)  # (k+2) × N: mass points innermost
     return KernelInputs(
-        slip=slip,
-        modal=modal,
-        sinv=tuple(float(x) for x in sinv.ravel()),
-        node_bound=node_bounds(nodes_t),
+        sled=Sled(slippers, modes, floats(sinv.ravel()), bool(system.no_sign_change)),
+        timeline=Timeline(
+            velocity=velocity.table(),
+            loads=ld.table(),
+            load_consts=np.array([system.weight, ld.thrust_height, ld.drag_height, ld.cg_height, system.x_cg]),
+            inv_spacing=1.0 / profile.spacing,
+        ),
         nodes=nodes_t,
-        loads=ld.table(),
-        load_consts=np.array([system.weight, ld.thrust_height, ld.drag_height, ld.cg_height, system.x_cg]),
-        vel=velocity.table(),
-        no_sign_change=bool(system.no_sign_change),
+        node_bound=node_bounds(nodes_t),
     )
 
 
@@ -115,7 +111,7 @@ def vertical_modes(system: RideSystem) -> np.ndarray:
     """Indices (into η) of the DOFs the kernel integrates: z, θ and the modes with vertical
     participation. A mode whose φ_ij are all zero (to 10⁻¹² of the largest), with no
     generalized weight, is not coupled to anything in eq. (33): started at rest it stays at
-    q ≡ 0 (DESIGN §4: "respond with q̈ = 0"), so the kernel skips it and the results carry its
+    q ≡ 0 (docs/design.md §4: "respond with q̈ = 0"), so the kernel skips it and the results carry its
     zeros. Skipping changes no bit of the other DOFs (it removes additions of exact zeros)."""
     scale = float(np.abs(system.phi).max()) if system.phi.size else 0.0
     keep = [0, 1]
@@ -151,84 +147,6 @@ def reduced_system(system: RideSystem, keep: np.ndarray) -> tuple[RideSystem, np
         gravity_on_modes=system.gravity_on_modes and len(modes) > 0,
     )
     return reduced, index
-
-
-@dataclass
-class RideProblem:
-    """Everything an integrator needs, prepared once by the driver.
-
-    ``kernel_system`` is ``system`` without the modes that cannot move (``vertical_modes``);
-    ``keep`` maps its DOFs into η, and ``y0`` is already reduced to them.
-    """
-
-    system: RideSystem
-    kernel_system: RideSystem
-    keep: np.ndarray
-    inputs: KernelInputs
-    profile: RailProfile
-    velocity: Velocity
-    t0: float
-    duration: float
-    h: float  # SLEDYNE's step (the largest step of the converged integrator)
-    n_steps: int
-    steps_per_station: float
-    y0: np.ndarray  # (R, 2n)
-    bound: float  # divergence bound, length units
-    history_every: int  # steps between history samples (0: none)
-    options: dict = field(default_factory=dict)
-
-    @property
-    def inv_spacing(self) -> float:
-        return 1.0 / self.profile.spacing
-
-
-@dataclass
-class LaneOutputs:
-    """Observer arrays of one batch of VL lanes (layouts of ``kernel``)."""
-
-    obs: np.ndarray
-    peak: np.ndarray
-    peak_acc: np.ndarray
-    node_max: np.ndarray
-    status: np.ndarray
-    div: np.ndarray
-    hist_t: np.ndarray
-    hist_y: np.ndarray
-    hist_s: np.ndarray
-    rows: int = 0  # history rows written
-    extra: dict = field(default_factory=dict)  # integrator-specific (converged: events)
-
-
-@dataclass
-class LaneBatch:
-    """VL lanes of realizations: ``index`` into the problem's realizations (−1 for padding)."""
-
-    index: np.ndarray
-    profile: np.ndarray | None  # (tracks, stations, VL); None once the batch is integrated
-    y: np.ndarray  # (2n·VL,) lanes innermost
-    n_dof: int
-
-    @property
-    def lanes(self) -> int:
-        return len(self.index)
-
-    @property
-    def tag(self) -> tuple:
-        return (0,) * self.lanes
-
-    def outputs(self, n_samples: int) -> LaneOutputs:
-        VL, n = self.lanes, self.n_dof
-        return LaneOutputs(
-            obs=private_zeros((OBS_ROWS + n) * VL),  # written every step, from one thread per batch
-            peak=private_zeros((N_SLOTS, 6, VL)),
-            peak_acc=private_zeros((N_SLOTS, n, VL)),
-            node_max=private_zeros((4, VL)),
-            status=private_zeros(VL, dtype=np.int64),
-            div=private_zeros((4, VL)),
-            hist_t=np.zeros((n_samples, 2)),
-            hist_y=np.zeros((n_samples, 3 * n, VL)),
-            hist_s=np.zeros((n_samples, N_SLOTS, 5, VL)),
-        )
 
 
 def step_for(profile: RailProfile, velocity: Velocity, steps_per_station: float) -> float:
@@ -297,8 +215,7 @@ def simulate(
     *,
     velocity: Velocity | float,
     duration: float,
-    integrator: str = "sledyne",
-    steps_per_station: float = 10.0,
+    integrator: IntegratorChoice | None = None,
     realizations=None,
     initial="static",
     t0: float = 0.0,
@@ -307,13 +224,14 @@ def simulate(
     threads: int | None = None,
     lanes: int | None = None,
     seeds: list[dict] | None = None,
-    **options,
 ) -> tuple[EnsembleResult, list[RideHistory] | None]:
-    """Ride every realization of ``profile`` (or the chosen ``realizations``)."""
-    from solver.ride.integrators import INTEGRATORS
-
-    if integrator not in INTEGRATORS:
-        raise RideInputError("integrator.method", f"unknown integrator {integrator!r}; known: {sorted(INTEGRATORS)}")
+    """Ride every realization of ``profile`` (or the chosen ``realizations``) with ``integrator``'s
+    method and options (default: SLEDYNE's, ten steps a station)."""
+    options = integrator if integrator is not None else SledyneOptions()
+    if options.method not in INTEGRATORS:
+        raise RideInputError(
+            "integrator.method", f"unknown integrator {options.method!r}; known: {sorted(INTEGRATORS)}"
+        )
     if not duration > 0:
         raise RideInputError("duration", f"must be positive, got {duration}")
     if not isinstance(velocity, Velocity):
@@ -338,7 +256,7 @@ def simulate(
             raise RideInputError(
                 "profile", f"the profile has no track for slipper {s.name} (tracks {profile.tracks})"
             ) from None
-    h = step_for(profile, velocity, steps_per_station)
+    h = step_for(profile, velocity, options.steps_per_station)
     n_steps = n_steps_for(duration, h)
     system.check_step(h, n_steps)
     check_profile_covers(system, profile, velocity, t0, t0 + n_steps * h)
@@ -363,15 +281,13 @@ def simulate(
         duration=duration,
         h=h,
         n_steps=n_steps,
-        steps_per_station=steps_per_station,
         y0=_reduce_state(y_full, keep, n),
         bound=bound,
         history_every=int(history_every),
-        options=options,
     )
     VL = int(lanes) if lanes else (1 if profile.n_realizations == 1 else BATCH_LANES)
-    run = INTEGRATORS[integrator].integrate
-    return run(problem, run_lanes=lambda fn: run_batches(problem, fn, VL, threads), seeds=seeds)
+    integrate = INTEGRATORS[options.method]
+    return integrate(problem, options, run_lanes=lambda fn: run_batches(problem, fn, VL, threads), seeds=seeds)
 
 
 def _reduce_state(y_full: np.ndarray, keep: np.ndarray, n: int) -> np.ndarray:
@@ -404,7 +320,7 @@ def run_batches(problem: RideProblem, integrate_batch, VL: int, threads: int | N
     [(batch, outputs)] in realization order; the batches' ``profile`` is dropped (None) then.
 
     Each thread cuts its own batches out of the profile (compiled, without the GIL), into one
-    array it reuses: a fresh 2.5 MB array per batch cost its page faults, ~2 ms a batch."""
+    array it reuses (a fresh one per batch costs its page faults: docs/ride.md)."""
     starts = range(0, problem.profile.n_realizations, VL)
     workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
     local = threading.local()
@@ -421,82 +337,6 @@ def run_batches(problem: RideProblem, integrate_batch, VL: int, threads: int | N
         return [one(a) for a in starts]
     with ThreadPoolExecutor(max_workers=workers) as pool:
         return list(pool.map(one, starts))
-
-
-def assemble(problem: RideProblem, parts, report: IntegrationReport, seeds) -> tuple[EnsembleResult, list | None]:
-    """Stack batch outputs [(LaneBatch, LaneOutputs)] into realization order."""
-    system = problem.system
-    R = problem.profile.n_realizations
-    S, n = len(system.slippers), system.n_dof
-    peak = np.zeros((R, S, 6))
-    peak_acc = np.zeros((R, S, n))
-    impacts = np.zeros((R, S), dtype=np.int64)
-    contact = np.zeros((R, S))
-    node_max = np.zeros((R, 4))
-    status = np.zeros(R, dtype=np.int64)
-    div = np.zeros((R, 4))
-    histories = [None] * R if problem.history_every > 0 else None
-    names = [s.name for s in system.slippers]
-    keep = problem.keep
-    real = keep >= 0
-    for batch, out in parts:
-        VL = batch.lanes
-        obs = out.obs.reshape(-1, VL)
-        for b, r in enumerate(batch.index):
-            if r < 0:
-                continue
-            peak[r] = out.peak[:S, :, b]
-            peak_acc[r][:, keep[real]] = out.peak_acc[:S, real, b]
-            impacts[r] = obs[O_IMPACTS : O_IMPACTS + S, b].astype(np.int64)
-            contact[r] = obs[O_CONTACT : O_CONTACT + S, b]
-            node_max[r] = out.node_max[:, b]
-            status[r] = out.status[b]
-            div[r] = out.div[:, b]
-            if histories is not None:
-                histories[r] = _history(out, b, n, S, keep)
-    messages = [
-        divergence_message(problem.kernel_system, names, div[r], problem.bound) if status[r] else None for r in range(R)
-    ]
-    ens = EnsembleResult(
-        system=system,
-        slipper_names=names,
-        peak=peak,
-        peak_acc=peak_acc,
-        impacts=impacts,
-        contact_fraction=contact / report.integrated_time,
-        node_max=node_max,
-        status=status,
-        divergence=messages,
-        divergence_time=div[:, 0].copy(),
-        integration=report,
-        duration=problem.duration,
-        seeds=seeds,
-    )
-    return ens, histories
-
-
-def _history(out: LaneOutputs, b: int, n: int, S: int, keep: np.ndarray) -> RideHistory:
-    rows, m = out.rows, len(keep)
-    real = keep >= 0
-    hy, hs = out.hist_y[:rows, :, b], out.hist_s[:rows, :S, :, b]
-
-    def full(block):
-        x = np.zeros((rows, n))
-        x[:, keep[real]] = block[:, real]
-        return x
-
-    return RideHistory(
-        t=out.hist_t[:rows, 0].copy(),
-        X=out.hist_t[:rows, 1].copy(),
-        eta=full(hy[:, :m]),
-        eta_dot=full(hy[:, m : 2 * m]),
-        eta_ddot=full(hy[:, 2 * m :]),
-        spring=hs[:, :, 0].copy(),
-        damper=hs[:, :, 1].copy(),
-        total=hs[:, :, 2].copy(),
-        state=hs[:, :, 3].astype(np.int8),
-        rail=hs[:, :, 4].copy(),
-    )
 
 
 def ride(

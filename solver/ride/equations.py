@@ -8,7 +8,7 @@ Built here from a ``ModalModel`` and the slipper data, in plain numpy (nothing h
 - K, eq. (13): diag(0, 0, M_jj ω_j²).  C, eqs. (15) and (39): diag(0, 0, 2ξ_jω_jM_jj); the rigid
   body is damped only by the slipper dashpots (Appendix A), which live in F.
 - F, eq. (40): F1 = ΣF_s + F_S(t), F2 = Σℓ_sF_s + M_S(t), rows 3… zero (the modes are pinned at
-  the slippers, so the slipper forces do no work on them). Quasi-steady loads (DESIGN §5, Fig. 5):
+  the slippers, so the slipper forces do no work on them). Quasi-steady loads (docs/design.md §5, Fig. 5):
   F_S = L − W, M_S = L(x_L−x_cg) + T(h_cg−h_T) + D(h_D−h_cg).
 
 The kernel needs M⁻¹ times a vector whose elastic rows are only −Cη̇−Kη; the Schur complement of
@@ -98,7 +98,7 @@ class QuasiSteadyLoads:
         return np.ascontiguousarray(np.column_stack([self.times, self.thrust, self.drag, self.lift, self.lift_station]))
 
     def at(self, t: float, *, weight: float, x_cg: float) -> tuple[float, float]:
-        """(F_S, M_S) at time t (DESIGN §5)."""
+        """(F_S, M_S) at time t (docs/design.md §5)."""
         T, D, L, xL = (
             float(np.interp(t, self.times, a)) for a in (self.thrust, self.drag, self.lift, self.lift_station)
         )
@@ -164,7 +164,7 @@ class RideSystem:
     gravity: float  # g in the model's length unit per s², 0 when gravity is off
     loads: QuasiSteadyLoads
     gravity_on_modes: bool = False  # beyond the thesis: weight's generalized force −g·M1,j+2 on q_j
-    no_sign_change: bool = False  # DESIGN §5 damper option
+    no_sign_change: bool = False  # docs/design.md §5's damper option
 
     # ---- eq. (10) and friends
 

@@ -1,4 +1,4 @@
-"""Inertial load cases of a ride (thesis eq. 41, SLEDNAS's role; DESIGN §8).
+"""Inertial load cases of a ride (thesis eq. 41, SLEDNAS's role; docs/design.md §8).
 
 For each slipper, the acceleration vector η̈ = (z̈, θ̈, q̈_1…q̈_k) at the time of its peak force
 (Table 2's row) loads every mass point with its d'Alembert force

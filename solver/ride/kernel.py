@@ -2,31 +2,22 @@
 
 Layout. A batch has a compile-time number of lanes VL (realizations), given as the length of
 the ``tag`` tuple; numba compiles one variant per VL and per number of modes k (the length of
-the modal tuples), so every loop bound below is a constant. Every per-lane quantity is a row
+the per-mode tuples), so every loop bound below is a constant. Every per-lane quantity is a row
 of VL doubles in a flat array (``row * VL + lane``), and each physics function is one loop
 over the lanes whose body is straight-line code (the slipper and mode loops unroll), which
 LLVM vectorizes. What all lanes share — time, X̄(t), v(t), the quasi-steady loads, the profile
-segment under each slipper — is computed once per time by ``time_info`` (in SLEDYNE mode once
-per ride for every step time: ``integrators.sledyne.step_schedule``).
+segment under each slipper — is computed once per time by ``time_info``.
 
-Why it is written this way (measured, docs/ride.md): calls between compiled functions that
-pass arrays cost reference counting (hence ``_nrt=False``: nothing here allocates), a call
-inside a lane loop stops vectorization (hence ``inline="always"`` helpers), and runtime
-alias checks on short loops cost more than the arithmetic (hence few arrays per loop and
-compile-time lane counts). No fast-math: every lane performs the same IEEE operations in the
-same order whatever VL is, so a realization gives the same bits alone or in an ensemble. The
-multiply-adds that are fused are fused explicitly (``fma``, one rounding, scalar or vector alike),
-never left to the compiler's contraction. The evaluation is bound by its chains of dependent
-operations more than by their number (an iteration of 4 lanes is ~350 instructions, too long for
-the processor to overlap the next), so its sums are formed in two halves, the modal terms apart
-from the slipper forces, and the slipper force by selects (``natural_slipper_force``).
+Why it is written this way (docs/ride.md, "The compiled kernel"): nothing here allocates
+(``_nrt=False``), helpers called inside lane loops are inlined, loops write few arrays, and there
+is no fast-math: every lane performs the same IEEE operations in the same order whatever VL is,
+so a realization gives the same bits alone or in an ensemble. Multiply-adds are fused explicitly
+(``fma``), never left to the compiler's contraction. Sums on the critical path are formed in
+two halves, the modal terms apart from the slipper forces.
 
-Four slipper slots always (F1, F2, A1, A2 of DESIGN §3); a model with fewer slippers fills the
-rest with inert ones (k = c = 0). Per-slipper parameters are 4-tuples: lever ℓ_s, stiffness
-k_s, damping c_s, half-gap ε/2, 1/k_s (0 for inert), track row, track offset. Per-mode
-parameters are k-tuples, already divided by M_jj (D⁻¹): K_jj/M_jj = ω_j², C_jj/M_jj = 2ξ_jω_j,
-G_j/M_jj (G_j the generalized weight, 0 in the thesis); then B0_j = M1,j+2, B1_j = M2,j+2,
-W0_j = B0_j/M_jj, W1_j = B1_j/M_jj; and ``sinv`` = (S⁻¹)₀₀, ₀₁, ₁₀, ₁₁ (equations.RideSystem.schur).
+The parameters come as named records (``records``): ``Sled`` (``Slippers``, ``Modes``, S⁻¹),
+``Timeline``, ``Observer``, ``Observations``, ``Samples``; four slipper slots always (F1, F2,
+A1, A2 of docs/design.md §3).
 
 Rows of the work arrays:
 ``ws`` (5·4 rows): for slipper s, rows 5s … 5s+4 = spring, damper, total, state, rail height.
@@ -47,8 +38,9 @@ from solver.ride.contact import contact_state, natural_slipper_force, slipper_fo
 from solver.ride.fma import fma
 
 N_SLOTS = 4  # slipper slots
-# ws columns within a slipper's 5 rows
+# ws rows within a slipper's WS_ROWS
 W_SPRING, W_DAMPER, W_TOTAL, W_STATE, W_RAIL = range(5)
+WS_ROWS = 5
 # obs rows
 O_PEAK, O_NODE, O_CONTACT, O_IMPACTS, O_PREV, O_FLAG, O_NODE_NOW, O_NODE_REF, O_XREF = 0, 4, 5, 9, 13, 17, 18, 19, 20
 OBS_ROWS = 20  # … plus k+2 rows from O_XREF on
@@ -125,13 +117,14 @@ def quasi_steady(t, loads, load_consts):
 
 
 @_inline
-def time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg, tf, ti):
+def time_info(t, timeline, offsets, n_stations, seg, tf, ti):
     """What every lane shares at time t, into ``tf`` (T_*) and ``ti`` (segment per slipper).
 
     ``seg[s] ≥ 0`` fixes slipper s's segment (the converged integrator, inside one smooth piece).
     """
-    X, v = track_state(t, vel)
-    f_s, m_s = quasi_steady(t, loads, load_consts)
+    X, v = track_state(t, timeline.velocity)
+    f_s, m_s = quasi_steady(t, timeline.loads, timeline.load_consts)
+    inv_spacing = timeline.inv_spacing
     tf[T_X], tf[T_V], tf[T_FS], tf[T_MS] = X, v, f_s, m_s
     for s in range(N_SLOTS):
         pos = (X + offsets[s]) * inv_spacing
@@ -196,23 +189,23 @@ def fill_moved_rails(prof, tracks, ti, inv_spacing, last, rails, tag):
 
 
 @_inline
-def evaluate(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, full, no_sign_change):
+def evaluate(y, f, rails, ws, states, tag, shared, sled, frozen, full):
     """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40).
 
     ``shared`` = (v, F_S, M_S, then eq. (44)'s fraction per slipper), common to the lanes
     (``shared_values``).
-    ``frozen`` takes the contact states from ``modes`` instead of deciding them from r (the
+    ``frozen`` takes the contact states from ``states`` instead of deciding them from r (the
     converged integrator between located contact changes). ``full`` stores each slipper's spring,
     damper, total, state and rail height in ``ws`` (the observer's; the evaluation at a predicted
     state needs none; the general path always stores them). The common case (not frozen, no sign
     option) runs a loop without branches, which vectorizes; the others run ``_evaluate_general``.
     """
-    if frozen or no_sign_change:
-        _evaluate_general(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, no_sign_change)
+    if frozen or sled.no_sign_change:
+        _evaluate_general(y, f, rails, ws, states, tag, shared, sled, frozen)
     elif full:
-        _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, True)
+        _evaluate_natural(y, f, rails, ws, states, tag, shared, sled, True)
     else:
-        _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, False)
+        _evaluate_natural(y, f, rails, ws, states, tag, shared, sled, False)
 
 
 @_inline
@@ -236,7 +229,7 @@ def rails_lane(rails, b, VL, shared):
 
 
 @_inline
-def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
+def _accelerations(y, f, b, VL, sf0, sf1, shared, modes, sinv):
     """M η̈ = (F1, F2, G − Cq̇ − Kq) by the Schur complement of the diagonal elastic block:
     g = D⁻¹f_e, a_r = S⁻¹(f_r − Bg), a_e = g − D⁻¹Bᵀa_r — O(k), not O(k²). Writes f for lane b.
 
@@ -244,7 +237,7 @@ def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
     evaluation's critical path runs through the slipper forces, so (f_r − Bg) is summed as
     (F_S − Bg) + ΣF_s, with Bg in two interleaved partial sums: the k modal terms are ready before
     the slippers' and add only one addition to the path."""
-    wq, cq, gq, b0, b1, w0, w1 = modal
+    wq, cq, gq, b0, b1, w0, w1 = modes.omega_sq, modes.damping, modes.gravity, modes.b0, modes.b1, modes.w0, modes.w1
     k = len(wq)
     n = k + 2
     bg0a = bg0b = bg1a = bg1b = 0.0
@@ -270,13 +263,14 @@ def _accelerations(y, f, b, VL, sf0, sf1, shared, modal, sinv):
 
 
 @_inline
-def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, full, frozen, no_sign_change):
+def _evaluate_lane(y, f, rails, ws, states, b, VL, shared, sled, full, frozen, no_sign_change):
     """f = dy/dt of lane b: eqs. (16)-(19), (33), (40). The contact states are r's, or taken from
-    ``modes`` when ``frozen``; ``no_sign_change`` is DESIGN §5's option. When ``full``, each
+    ``states`` when ``frozen``; ``no_sign_change`` is docs/design.md §5's option. When ``full``, each
     slipper's spring, damper, total, state and rail height go into ``ws`` (the observer's and the
     recorder's; the evaluations inside a step need none of them)."""
-    lev, kst, cst, gap, _, _, _ = slip
-    n = len(modal[0]) + 2
+    slip = sled.slippers
+    lev, kst, cst, gap = slip.lever, slip.stiffness, slip.damping, slip.half_gap
+    n = len(sled.modes.omega_sq) + 2
     rail, slope = rails_lane(rails, b, VL, shared)
     z, th, zd, thd = y[b], y[VL + b], y[n * VL + b], y[(n + 1) * VL + b]
     sa0 = sb0 = sa1 = sb1 = 0.0  # ΣF_s and Σℓ_sF_s, F1-F2 and A1-A2 apart: a shorter chain
@@ -284,7 +278,7 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
         r = fma(lev[s], th, z) - rail[s]
         rate = fma(lev[s], thd, zd) - slope[s]
         if frozen or no_sign_change:
-            st = modes[s * VL + b] if frozen else contact_state(r, gap[s])
+            st = states[s * VL + b] if frozen else contact_state(r, gap[s])
             sp, dm, tot = slipper_force(r, rate, kst[s], cst[s], gap[s], st)
             if no_sign_change:
                 lim = without_sign_change(sp, tot)
@@ -293,52 +287,56 @@ def _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, ful
         else:  # the state r decides, as SLEDYNE did: the same forces by a shorter path
             sp, dm, tot, st = natural_slipper_force(r, rate, kst[s], cst[s], gap[s])
         if full:
-            ws[(5 * s + W_SPRING) * VL + b] = sp
-            ws[(5 * s + W_DAMPER) * VL + b] = dm
-            ws[(5 * s + W_STATE) * VL + b] = st
-            ws[(5 * s + W_RAIL) * VL + b] = rail[s]
-            ws[(5 * s + W_TOTAL) * VL + b] = tot
+            ws[(WS_ROWS * s + W_SPRING) * VL + b] = sp
+            ws[(WS_ROWS * s + W_DAMPER) * VL + b] = dm
+            ws[(WS_ROWS * s + W_STATE) * VL + b] = st
+            ws[(WS_ROWS * s + W_RAIL) * VL + b] = rail[s]
+            ws[(WS_ROWS * s + W_TOTAL) * VL + b] = tot
         if s < 2:
             sa0 += tot
             sa1 = fma(lev[s], tot, sa1)
         else:
             sb0 += tot
             sb1 = fma(lev[s], tot, sb1)
-    _accelerations(y, f, b, VL, sa0 + sb0, sa1 + sb1, shared, modal, sinv)
+    _accelerations(y, f, b, VL, sa0 + sb0, sa1 + sb1, shared, sled.modes, sled.sinv)
 
 
 @_inline
-def _evaluate_natural(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, full):
+def _evaluate_natural(y, f, rails, ws, states, tag, shared, sled, full):
     VL = len(tag)
     for b in range(VL):
-        _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, full, False, False)
+        _evaluate_lane(y, f, rails, ws, states, b, VL, shared, sled, full, False, False)
 
 
 @_jit
-def _evaluate_general(y, f, rails, ws, modes, tag, shared, slip, modal, sinv, frozen, no_sign_change):
+def _evaluate_general(y, f, rails, ws, states, tag, shared, sled, frozen):
     """``evaluate`` with frozen contact states and/or the sign option (same operations otherwise)."""
     VL = len(tag)
+    no_sign_change = sled.no_sign_change
     for b in range(VL):
-        _evaluate_lane(y, f, rails, ws, modes, b, VL, shared, slip, modal, sinv, True, frozen, no_sign_change)
+        _evaluate_lane(y, f, rails, ws, states, b, VL, shared, sled, True, frozen, no_sign_change)
 
 
 @_inline
-def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
+def observe_lanes(t, h, y, f, ws, tag, observer, out):
     """Vector pass of the observer: counts, and a flag for lanes that need a closer look.
 
     A lane is flagged when a slipper force beats its peak, when a cheap bound on every mass
     point's acceleration could beat the largest one so far, when an acceleration is not finite,
     or when a slipper deflection or a modal displacement (|q_j|·max_i|φ_ij|) exceeds ``bound``.
-    ``node_bound`` = (max_i|A_ij|, c, d) of ``driver.node_bounds``: every row A_i of the node
-    matrix, signed, lies in the box c ± d, so |A_i·x| ≤ |c·x| + d·|x|. The bound on
-    max_i|A_i·η̈| is the smaller of that at x = η̈ and of max_i|A_i·η̈_ref| plus it at
-    x = η̈ − η̈_ref, with η̈_ref the last step where the exact max was taken: the exact N·(k+2)
-    products are then needed on 1.8 % of the thesis ride's steps (3.5 % with max_i|A_ij| in place
-    of the box, 17.5 % with Σ_j max_i|A_ij|·|η̈_j| alone). Returns whether any lane is flagged.
+    ``observer.node_bound`` (``driver.node_bounds``): every row A_i of the node matrix, signed,
+    lies in the box c ± d, so |A_i·x| ≤ |c·x| + d·|x|. The bound on max_i|A_i·η̈| is the smaller
+    of that at x = η̈ and of max_i|A_i·η̈_ref| plus it at x = η̈ − η̈_ref, with η̈_ref the last step
+    where the exact max was taken (how often that leaves the exact products to do: docs/ride.md).
+    Returns whether any lane is flagged.
     """
     VL = len(tag)
-    invk = slip[4]
-    largest, centre, half_width = node_bound
+    obs, invk, bound = out.obs, observer.inv_stiffness, observer.bound
+    largest, centre, half_width = (
+        observer.node_bound.largest,
+        observer.node_bound.centre,
+        observer.node_bound.half_width,
+    )
     n = len(largest)
     counting = (h > 0.0) * 1.0
     flagged = 0
@@ -356,7 +354,7 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
         est = plain if plain < est else est  # both bound max_i|A_i·η̈|: the tighter one
         worst = 0.0
         for s in range(N_SLOTS):
-            d = abs(ws[(5 * s + W_SPRING) * VL + b]) * invk[s]
+            d = abs(ws[(WS_ROWS * s + W_SPRING) * VL + b]) * invk[s]
             worst = d if d > worst else worst
         for j in range(2, n):
             d = abs(y[j * VL + b]) * largest[j]
@@ -367,13 +365,13 @@ def observe_lanes(t, h, y, f, ws, obs, tag, slip, node_bound, bound):
         look = not (est <= obs[O_NODE * VL + b])  # also when an η̈_j is not finite: est is not
         look |= not (worst <= bound)
         for s in range(N_SLOTS):
-            tot = ws[(5 * s + W_TOTAL) * VL + b]
-            st = abs(ws[(5 * s + W_STATE) * VL + b])  # 1 in contact, 0 in the gap
+            tot = ws[(WS_ROWS * s + W_TOTAL) * VL + b]
+            st = abs(ws[(WS_ROWS * s + W_STATE) * VL + b])  # 1 in contact, 0 in the gap
             look |= abs(tot) > obs[(O_PEAK + s) * VL + b]
             obs[(O_CONTACT + s) * VL + b] += counting * h * st
-            new_contact = ws[(5 * s + W_STATE) * VL + b] != obs[(O_PREV + s) * VL + b]
+            new_contact = ws[(WS_ROWS * s + W_STATE) * VL + b] != obs[(O_PREV + s) * VL + b]
             obs[(O_IMPACTS + s) * VL + b] += counting * (st if new_contact else 0.0)
-            obs[(O_PREV + s) * VL + b] = ws[(5 * s + W_STATE) * VL + b]
+            obs[(O_PREV + s) * VL + b] = ws[(WS_ROWS * s + W_STATE) * VL + b]
         flag = 1.0 if look else 0.0
         obs[O_FLAG * VL + b] = flag
         flagged += look
@@ -405,9 +403,8 @@ def _abs_max(x, N):
 @_inline
 def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
     """nacc_i = A_i·η̈ of lane b at every mass point; returns max_i |nacc_i|. ``node_bound`` only
-    gives the compile-time k+2, so the inner loop unrolls (with a run-time k+2 the ride was 13 %
-    slower)."""
-    n, N = len(node_bound[0]), nodes_t.shape[1]
+    gives the compile-time k+2, so the inner loop unrolls."""
+    n, N = len(node_bound.largest), nodes_t.shape[1]
     for i in range(N):  # vectorized over the mass points; the k+2 terms unroll
         a = 0.0
         for j in range(n):
@@ -417,15 +414,16 @@ def _node_accelerations(nodes_t, f, b, VL, nacc, node_bound):
 
 
 @_inline
-def observe_slow_inline(
-    t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div
-):
+def observe_slow_inline(t, y, f, ws, tag, observer, out):
     """Scalar pass for flagged lanes: Table 2's peaks with η̈, the largest node acceleration,
-    divergence. ``nodes_t`` is the node matrix transposed ((k+2) × N) and ``nacc`` an N-scratch,
-    so the N accelerations of a lane are computed mass points innermost (vectorized). ``invk``
-    is the slippers' 1/k_s (``slip[4]``). Returns the number of lanes that diverged now."""
+    divergence. The observer's node matrix is transposed ((k+2) × N) and ``nacc`` an N-scratch,
+    so the N accelerations of a lane are computed mass points innermost (vectorized). Returns the
+    number of lanes that diverged now."""
     VL = len(tag)
-    largest = node_bound[0]
+    obs, peak, peak_acc, node_max, status, div = out.obs, out.peak, out.peak_acc, out.node_max, out.status, out.div
+    invk, bound, node_bound = observer.inv_stiffness, observer.bound, observer.node_bound
+    nodes_t, nacc = observer.nodes, observer.nacc
+    largest = node_bound.largest
     n = len(largest)
     fresh = 0
     for b in range(VL):
@@ -439,7 +437,7 @@ def observe_slow_inline(
             kind, value = DIV_NONFINITE, acc
         else:
             for s in range(N_SLOTS):
-                d = abs(ws[(5 * s + W_SPRING) * VL + b]) * invk[s]
+                d = abs(ws[(WS_ROWS * s + W_SPRING) * VL + b]) * invk[s]
                 if not d <= bound:
                     kind, where, value = DIV_SLIPPER, s, d
                     break
@@ -455,15 +453,15 @@ def observe_slow_inline(
             fresh += 1
             continue
         for s in range(N_SLOTS):
-            tot = ws[(5 * s + W_TOTAL) * VL + b]
+            tot = ws[(WS_ROWS * s + W_TOTAL) * VL + b]
             if abs(tot) > obs[(O_PEAK + s) * VL + b]:
                 obs[(O_PEAK + s) * VL + b] = abs(tot)
                 peak[s, P_ABS, b] = abs(tot)
                 peak[s, P_TOTAL, b] = tot
-                peak[s, P_SPRING, b] = ws[(5 * s + W_SPRING) * VL + b]
-                peak[s, P_DAMPER, b] = ws[(5 * s + W_DAMPER) * VL + b]
+                peak[s, P_SPRING, b] = ws[(WS_ROWS * s + W_SPRING) * VL + b]
+                peak[s, P_DAMPER, b] = ws[(WS_ROWS * s + W_DAMPER) * VL + b]
                 peak[s, P_TIME, b] = t
-                peak[s, P_STATE, b] = ws[(5 * s + W_STATE) * VL + b]
+                peak[s, P_STATE, b] = ws[(WS_ROWS * s + W_STATE) * VL + b]
                 for j in range(n):
                     peak_acc[s, j, b] = f[(n + j) * VL + b]
         if obs[O_NODE_NOW * VL + b] > obs[O_NODE * VL + b]:
@@ -484,16 +482,16 @@ def observe_slow_inline(
 
 
 @_jit
-def observe_slow(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc, node_max, status, div):
+def observe_slow(t, y, f, ws, tag, observer, out):
     """``observe_slow_inline`` as a call: where it is entered seldom (the first step, the converged
     integrator), a call costs less compile time than another inlined copy."""
-    return observe_slow_inline(t, y, f, ws, obs, tag, invk, nodes_t, nacc, node_bound, bound, peak, peak_acc,
-                               node_max, status, div)  # fmt: skip
+    return observe_slow_inline(t, y, f, ws, tag, observer, out)
 
 
 @_jit
-def record(row, t, X, y, f, ws, tag, hist_t, hist_y, hist_s):
+def record(row, t, X, y, f, ws, tag, samples):
     """One history sample: (t, X̄), (η, η̇, η̈), per slipper (spring, damper, total, state, rail)."""
+    hist_t, hist_y, hist_s = samples.t, samples.y, samples.slippers
     VL = len(tag)
     n2 = y.shape[0] // VL
     n = n2 // 2
@@ -506,6 +504,6 @@ def record(row, t, X, y, f, ws, tag, hist_t, hist_y, hist_s):
         for b in range(VL):
             hist_y[row, n2 + i, b] = f[(n + i) * VL + b]
     for s in range(hist_s.shape[1]):
-        for c in range(5):
+        for c in range(WS_ROWS):
             for b in range(VL):
-                hist_s[row, s, c, b] = ws[(5 * s + c) * VL + b]
+                hist_s[row, s, c, b] = ws[(WS_ROWS * s + c) * VL + b]

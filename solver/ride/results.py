@@ -1,4 +1,4 @@
-"""What a ride produces (thesis §V, DESIGN §8): histories, Table 2's peaks, counts, node accelerations.
+"""What a ride produces (thesis §V, docs/design.md §8): histories, Table 2's peaks, counts, node accelerations.
 
 ``EnsembleResult`` holds a batch of realizations as arrays (realization axis first), which is what
 Monte Carlo studies consume; ``RideResult`` is one realization with its histories, which is what
@@ -96,15 +96,24 @@ class IntegrationReport:
 
 @dataclass
 class EnsembleResult:
-    """A batch of rides of the same sled over different rail realizations."""
+    """A batch of rides of the same sled over different rail realizations (R of them, S slippers,
+    n = k+2 DOFs), as arrays with the realization axis first."""
 
     system: RideSystem
     slipper_names: list[str]
-    peak: np.ndarray  # (R, S, 6): |F|max, F, spring, damper, time, state (kernel.P_*)
-    peak_acc: np.ndarray  # (R, S, n)
+    peak_force: np.ndarray  # (R, S) max_t |F_s(t)|
+    force_at_peak: np.ndarray  # (R, S) signed F_s then (positive up on the sled)
+    spring_at_peak: np.ndarray  # (R, S)
+    damper_at_peak: np.ndarray  # (R, S)
+    peak_time: np.ndarray  # (R, S)
+    state_at_peak: np.ndarray  # (R, S) int: contact state then (contact.ON_TOP / UNDER)
+    peak_acc: np.ndarray  # (R, S, n) η̈ at each slipper's peak
     impacts: np.ndarray  # (R, S)
     contact_fraction: np.ndarray  # (R, S)
-    node_max: np.ndarray  # (R, 4): |a|max, a, node index, time
+    node_max_value: np.ndarray  # (R,) max over time and mass points of |a|
+    node_max_signed: np.ndarray  # (R,) that a, signed
+    node_max_index: np.ndarray  # (R,) int: its mass point
+    node_max_time: np.ndarray  # (R,) its time
     status: np.ndarray  # (R,) 0 ok, 1 diverged
     divergence: list[str | None]
     divergence_time: np.ndarray  # (R,) time of divergence (0 where none)
@@ -114,22 +123,22 @@ class EnsembleResult:
 
     @property
     def n_realizations(self) -> int:
-        return self.peak.shape[0]
-
-    @property
-    def peak_force(self) -> np.ndarray:
-        return self.peak[:, :, 0]
-
-    @property
-    def peak_time(self) -> np.ndarray:
-        return self.peak[:, :, 4]
+        return self.peak_force.shape[0]
 
     def slipper_peaks(self, r: int) -> dict[str, SlipperPeak]:
-        out = {}
-        for s, name in enumerate(self.slipper_names):
-            p = self.peak[r, s]
-            out[name] = SlipperPeak(name, *map(float, p[:5]), int(p[5]), self.peak_acc[r, s].copy())
-        return out
+        return {
+            name: SlipperPeak(
+                name,
+                float(self.peak_force[r, s]),
+                float(self.force_at_peak[r, s]),
+                float(self.spring_at_peak[r, s]),
+                float(self.damper_at_peak[r, s]),
+                float(self.peak_time[r, s]),
+                int(self.state_at_peak[r, s]),
+                self.peak_acc[r, s].copy(),
+            )
+            for s, name in enumerate(self.slipper_names)
+        }
 
 
 @dataclass
@@ -149,20 +158,19 @@ class RideResult:
     @classmethod
     def from_ensemble(cls, ens: EnsembleResult, r: int, history: RideHistory | None = None) -> RideResult:
         sys = ens.system
-        nm = ens.node_max[r]
-        node = int(nm[2])
+        node = int(ens.node_max_index[r])
         return cls(
             system=sys,
             peaks=ens.slipper_peaks(r),
             impacts={n: int(ens.impacts[r, s]) for s, n in enumerate(ens.slipper_names)},
             contact_fraction={n: float(ens.contact_fraction[r, s]) for s, n in enumerate(ens.slipper_names)},
             node_max={
-                "value": float(nm[0]),
-                "signed": float(nm[1]),
+                "value": float(ens.node_max_value[r]),
+                "signed": float(ens.node_max_signed[r]),
                 "node": node,
                 "station": float(sys.stations[node]),
-                "time": float(nm[3]),
-                "in_g": float(nm[0] / sys.units.gravity),
+                "time": float(ens.node_max_time[r]),
+                "in_g": float(ens.node_max_value[r] / sys.units.gravity),
             },
             integration=ens.integration,
             duration=ens.duration,

@@ -2,7 +2,7 @@
 
 A spec names the sled (an FE model to solve, or a modal model from another tool), the slippers,
 the run (speed, duration, gravity, quasi-steady loads), the rail profile (``solver.rail.spec``)
-and the integrator. Every number is in the model's consistent units (DESIGN §3): for the
+and the integrator. Every number is in the model's consistent units (docs/design.md §3): for the
 in-lbf-s examples, stiffness lbf/in, gap in, speed in/s, damping lbf·s/in. ``prepare`` turns a
 spec into the objects the driver rides; ``run`` rides it.
 
@@ -24,6 +24,8 @@ from solver.rail.spec import ProfileSpec
 from solver.ride.damping import appendix_a, realized_damping_ratios
 from solver.ride.equations import QuasiSteadyLoads, RideSystem, Velocity, build_system
 from solver.ride.errors import RideInputError
+from solver.ride.integrators.converged import ConvergedOptions
+from solver.ride.integrators.sledyne import SledyneOptions
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -67,7 +69,8 @@ class SlippersSpec(_Spec):
     )
     overrides: dict[SlipperName, SlipperOverride] = Field(default_factory=dict)
     no_sign_change: bool = Field(
-        False, description="forbid the damper from turning the contact force round (DESIGN §5; off for thesis fidelity)"
+        False,
+        description="forbid the damper from turning the contact force round (docs/design.md §5; off for thesis fidelity)",
     )
 
 
@@ -85,7 +88,7 @@ class VelocityTableSpec(_Spec):
 
 
 class AeroSpec(_Spec):
-    """Quasi-steady loads (DESIGN §5, the lost Fig. 5): time tables and heights above the railhead."""
+    """Quasi-steady loads (docs/design.md §5, the lost Fig. 5): time tables and heights above the railhead."""
 
     times: list[NonNegative] = Field(default_factory=lambda: [0.0], min_length=1)
     thrust: list[Finite] | None = Field(None, description="T (forward), at height thrust_height")
@@ -122,13 +125,22 @@ class AeroSpec(_Spec):
         )  # fmt: skip
 
 
-class IntegratorSpec(_Spec):
-    method: Literal["sledyne", "converged"] = "sledyne"
-    steps_per_station: Positive = Field(10.0, description="SLEDYNE: 10 (h = Δ / (10 v)); converged: the coarsest level")
-    tolerance: Annotated[float, Field(gt=0, lt=1)] = Field(
-        0.005, description="converged: peak-force change that stops refinement"
-    )
-    max_refinements: Annotated[int, Field(ge=0, le=10)] = 5
+IntegratorSpec = Annotated[SledyneOptions | ConvergedOptions, Field(discriminator="method")]
+# What SLEDYNE mode's options once carried besides its own (every document written before each
+# integrator declared its options has them): they never changed a SLEDYNE ride, so they are
+# checked as they always were and dropped.
+_CONVERGED_ONLY = ("tolerance", "max_refinements")
+
+
+def _integrator_document(value):
+    """The integrator's document with its ``method`` (``sledyne`` when absent, as always)."""
+    if not isinstance(value, dict):
+        return value
+    doc = {"method": "sledyne"} | value
+    if doc["method"] == "sledyne":
+        legacy = {k: doc.pop(k) for k in _CONVERGED_ONLY if k in doc}
+        ConvergedOptions(**legacy)
+    return doc
 
 
 class HistorySpec(_Spec):
@@ -165,7 +177,7 @@ class RideSpec(_Spec):
     profile: ProfileSpec
     seed: Annotated[int, Field(ge=0)] | None = Field(None, description="overrides the profile's seed")
     realizations: Annotated[int, Field(ge=1)] = Field(1, description="rail realizations (an ensemble when > 1)")
-    integrator: IntegratorSpec = Field(default_factory=IntegratorSpec)
+    integrator: IntegratorSpec = Field(default_factory=SledyneOptions)
     initial: Literal["static", "rest"] = Field("static", description="at rest on the slippers, or at the gaps' centres")
     divergence_bound: Positive | None = Field(
         None, description="largest slipper deflection or modal displacement; default 1 ft"
@@ -180,6 +192,11 @@ class RideSpec(_Spec):
         if self.model is not None and not self.slippers.grids:
             raise ValueError("slippers.grids: an FE model needs the grid of each slipper support point")
         return self
+
+    @field_validator("integrator", mode="before")
+    @classmethod
+    def _integrator(cls, v):
+        return _integrator_document(v)
 
     @field_validator("modes")
     @classmethod
@@ -205,17 +222,13 @@ class PreparedRide:
 
     def ride_kwargs(self) -> dict:
         s = self.spec
-        kw = dict(
+        return dict(
             velocity=self.velocity,
             duration=s.duration,
-            integrator=s.integrator.method,
-            steps_per_station=s.integrator.steps_per_station,
+            integrator=s.integrator,
             initial=s.initial,
             divergence_bound=s.divergence_bound,
         )
-        if s.integrator.method == "converged":
-            kw.update(tolerance=s.integrator.tolerance, max_refinements=s.integrator.max_refinements)
-        return kw
 
 
 def _path(p: str, base_dir: Path) -> Path:

@@ -123,15 +123,15 @@ def run_chunk(
     ens, _ = simulate(prep.system, prep.profile, threads=threads, **prep.ride_kwargs())
     peak_acc = ens.peak_acc
     arrays = {
-        "peak_force": ens.peak[:, :, 0],
-        "force_at_peak": ens.peak[:, :, 1],
-        "peak_time": ens.peak[:, :, 4],
+        "peak_force": ens.peak_force,
+        "force_at_peak": ens.force_at_peak,
+        "peak_time": ens.peak_time,
         "peak_accelerations": peak_acc,
         "strain_energy": strain_energies(prep, peak_acc),
         "impacts": ens.impacts.astype(np.int64),
         "contact_fraction": ens.contact_fraction,
-        "max_node_acceleration": ens.node_max[:, 0],
-        "max_node_time": ens.node_max[:, 3],
+        "max_node_acceleration": ens.node_max_value,
+        "max_node_time": ens.node_max_time,
         "status": ens.status.astype(np.int64),
         "realization": np.arange(chunk.first_realization, chunk.first_realization + chunk.count),
         "spawn_key": np.arange(first, first + chunk.count),

@@ -12,22 +12,22 @@ RK4; from then on, with f_n = y'(t_n, y_n):
 The contact states are decided from r at every evaluation, as SLEDYNE did; the gap's corners
 are not located (the ``converged`` integrator does that). Stable for h·|λ|max ≤ 0.92
 (``equations.PECE_STABILITY_LIMIT``). This module only advances the state; after every step it
-hands the state to the driver's observer (``kernel.observe_*``: peaks, counts, divergence) and,
+hands the state to the kernel's observer (``kernel.observe_*``: peaks, counts, divergence) and,
 every ``every`` steps, its recorder (decimated histories).
 """
 
 from __future__ import annotations
 
 import threading
+from typing import Literal
 
 import numpy as np
 from numba import njit
+from pydantic import Field
 
-from solver.ride.buffers import private_zeros
 from solver.ride.fma import fma
 from solver.ride.kernel import (
     N_SLOTS,
-    RAIL_ROWS,
     T_FRAC,
     T_X,
     evaluate,
@@ -40,9 +40,19 @@ from solver.ride.kernel import (
     shared_values,
     time_info,
 )
+from solver.ride.problem import IntegratorOptions, LaneBatch, LaneOutputs, RideProblem, assemble
+from solver.ride.records import Stepper, Work
+from solver.ride.results import IntegrationReport
 
 _jit = njit(cache=True, nogil=True, _nrt=False)
 _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
+
+
+class SledyneOptions(IntegratorOptions):
+    """SLEDYNE's fixed step: h = Δ / (steps_per_station · v_max)."""
+
+    method: Literal["sledyne"] = "sledyne"
+    steps_per_station: float = Field(10.0, gt=0, allow_inf_nan=False, description="10 in the thesis: h = Δ / (10 v)")
 
 
 @_inline
@@ -71,55 +81,34 @@ def rk4_combine(y, k1, k2, k3, k4, h):
         y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-def scratch(n2: int, VL: int) -> tuple:
-    """Work arrays of ``ride_batch`` (the compiled loop allocates nothing), each on cache lines of
-    its own: batches run in threads, and these are written every step (``buffers``)."""
-    flat = n2 * VL
-    seg = private_zeros(N_SLOTS, dtype=np.int64)
-    seg[:] = -1  # look every segment up
-    return (
-        private_zeros((4, flat)),  # fh: f_n, f_{n−1}, … as a ring indexed by step % 4
-        private_zeros(flat),  # yp
-        private_zeros(flat),  # fp
-        private_zeros(flat),  # k2
-        private_zeros(flat),  # k3
-        private_zeros(flat),  # k4
-        private_zeros(RAIL_ROWS * N_SLOTS * VL),  # rails
-        private_zeros(5 * N_SLOTS * VL),  # ws
-        private_zeros(N_SLOTS * VL),  # modes (unused here: contact states are not frozen)
-        private_zeros(4 + N_SLOTS),  # tf
-        private_zeros(N_SLOTS, dtype=np.int64),  # ti
-        seg,
-        private_zeros(N_SLOTS, dtype=np.int64),  # last: the segments the rails hold
-    )
-
-
 @_jit
-def _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, prof, vel, loads, load_consts,
-               inv_spacing, slip, modal, sinv, no_sign_change):  # fmt: skip
+def _rk4_start(y, fn, stepper, work, tag, t, h, prof, sled, timeline):
     """One classical RK4 step from t to t + h (y in place); returns the shared values at t + h."""
-    tracks, offsets = slip[5], slip[6]
+    yp, k2, k3, k4 = stepper.yp, stepper.k2, stepper.k3, stepper.k4
+    rails, ws, states, tf, ti, seg = work.rails, work.ws, work.states, work.tf, work.ti, work.seg
+    tracks, offsets = sled.slippers.track, sled.slippers.offset
+    inv_spacing = timeline.inv_spacing
     n_st = prof.shape[1]
-    time_info(t + 0.5 * h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
+    time_info(t + 0.5 * h, timeline, offsets, n_st, seg, tf, ti)
     fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
     sh = shared_values(tf)
     rk4_stage(yp, y, fn, 0.5 * h)
-    evaluate(yp, k2, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
+    evaluate(yp, k2, rails, ws, states, tag, sh, sled, False, False)
     rk4_stage(yp, y, k2, 0.5 * h)
-    evaluate(yp, k3, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
-    time_info(t + h, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
+    evaluate(yp, k3, rails, ws, states, tag, sh, sled, False, False)
+    time_info(t + h, timeline, offsets, n_st, seg, tf, ti)
     fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
     sh = shared_values(tf)
     rk4_stage(yp, y, k3, h)
-    evaluate(yp, k4, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
+    evaluate(yp, k4, rails, ws, states, tag, sh, sled, False, False)
     rk4_combine(y, fn, k2, k3, k4, h)
     return sh
 
 
 @_jit
-def _fill_schedule(t0, h, vel, loads, load_consts, inv_spacing, offsets, n_stations, seg, tf, ti):
+def _fill_schedule(t0, h, timeline, offsets, n_stations, seg, tf, ti):
     for step in range(tf.shape[0]):
-        time_info(t0 + step * h, vel, loads, load_consts, offsets, inv_spacing, n_stations, seg, tf[step], ti[step])
+        time_info(t0 + step * h, timeline, offsets, n_stations, seg, tf[step], ti[step])
 
 
 _schedules = threading.local()  # each calling thread's schedule arrays, kept for its next ride
@@ -127,8 +116,8 @@ _schedules = threading.local()  # each calling thread's schedule arrays, kept fo
 
 def _schedule_arrays(rows: int) -> tuple[np.ndarray, np.ndarray]:
     """(rows × 8, rows × 4) arrays for ``step_schedule``, reused from this thread's last ride when
-    they are large enough: a fresh 4.6 MB pair cost ~2 ms of page faults, a quarter of a single ride.
-    Safe because a thread's ride is over before it starts the next; the largest stays allocated."""
+    they are large enough (fresh ones cost their page faults: docs/ride.md). Safe because a
+    thread's ride is over before it starts the next; the largest stays allocated."""
     tf, ti = getattr(_schedules, "arrays", (None, None))
     if tf is None or tf.shape[0] < rows:
         tf = np.empty((rows, T_FRAC + N_SLOTS))
@@ -137,45 +126,46 @@ def _schedule_arrays(rows: int) -> tuple[np.ndarray, np.ndarray]:
     return tf[:rows], ti[:rows]
 
 
-def step_schedule(problem) -> tuple[np.ndarray, np.ndarray]:
+def step_schedule(problem: RideProblem) -> tuple[np.ndarray, np.ndarray]:
     """``time_info`` at every step time t0 + step·h: what all lanes of all batches share, worked out
-    once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``,
-    96 bytes a step (4.6 MB for the thesis ride); read-only in the batches' threads."""
+    once per ride instead of once per batch and step. (n_steps + 1) rows of ``tf`` and of ``ti``;
+    read-only in the batches' threads."""
     K = problem.inputs
     tf, ti = _schedule_arrays(problem.n_steps + 1)
     seg = np.full(N_SLOTS, -1, dtype=np.int64)  # look every segment up
-    _fill_schedule(problem.t0, problem.h, K.vel, K.loads, K.load_consts, problem.inv_spacing, K.slip[6],
-                   problem.profile.n_stations, seg, tf, ti)  # fmt: skip
+    _fill_schedule(problem.t0, problem.h, K.timeline, K.sled.slippers.offset, problem.profile.n_stations, seg, tf, ti)
     return tf, ti
 
 
 @_jit
-def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, tag, t0, h, n_steps, prof, vel,
-               loads, load_consts, inv_spacing, slip, modal, sinv, no_sign_change, nodes, nacc, node_bound, bound,
-               obs, peak, peak_acc, node_max, status, div, every, hist_t, hist_y, hist_s, sched_f, sched_i):  # fmt: skip
-    """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``.
+def ride_batch(y, prof, tag, t0, h, n_steps, every, sled, timeline, observer, work, stepper, out, samples, schedule):
+    """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``,
+    observing every step into ``out`` and recording every ``every``-th into ``samples``.
 
-    ``sched_f``, ``sched_i``: the shared values at every step (``step_schedule``).
+    ``schedule``: the shared values at every step (``step_schedule``).
     Returns the number of steps taken (fewer when every lane diverged).
     """
     VL = len(tag)
+    fh, yp, fp = stepper.fh, stepper.yp, stepper.fp
+    rails, ws, states, tf, ti, seg, last = work.rails, work.ws, work.states, work.tf, work.ti, work.seg, work.last
+    sched_f, sched_i = schedule
     last[:] = -1  # the segments the rails hold (none yet): fill_moved_rails
-    tracks, offsets = slip[5], slip[6]
+    tracks, offsets = sled.slippers.track, sled.slippers.offset
+    inv_spacing = timeline.inv_spacing
     n_st = prof.shape[1]
     n_diverged = 0
 
     def at(t):
-        time_info(t, vel, loads, load_consts, offsets, inv_spacing, n_st, seg, tf, ti)
+        time_info(t, timeline, offsets, n_st, seg, tf, ti)
         fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
         return shared_values(tf)
 
     sh = at(t0)
-    evaluate(y, fh[0], rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
-    observe_lanes(t0, 0.0, y, fh[0], ws, obs, tag, slip, node_bound, bound)
-    n_diverged += observe_slow(t0, y, fh[0], ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak, peak_acc,
-                               node_max, status, div)  # fmt: skip
+    evaluate(y, fh[0], rails, ws, states, tag, sh, sled, False, True)
+    observe_lanes(t0, 0.0, y, fh[0], ws, tag, observer, out)
+    n_diverged += observe_slow(t0, y, fh[0], ws, tag, observer, out)
     if every > 0:
-        record(0, t0, tf[T_X], y, fh[0], ws, tag, hist_t, hist_y, hist_s)
+        record(0, t0, tf[T_X], y, fh[0], ws, tag, samples)
     c = h / 24.0
     for step in range(1, n_steps + 1):
         t = t0 + (step - 1) * h
@@ -183,53 +173,47 @@ def ride_batch(y, fh, yp, fp, k2, k3, k4, rails, ws, modes, tf, ti, seg, last, t
         fn = fh[(step - 1) % 4]
         fnew = fh[step % 4]
         if step <= 3:  # classical RK4 start (a call: three steps a ride, and a smaller loop to compile)
-            sh = _rk4_start(y, fn, yp, k2, k3, k4, rails, ws, modes, tf, ti, seg, tag, t, h, prof, vel, loads,
-                            load_consts, inv_spacing, slip, modal, sinv, no_sign_change)  # fmt: skip
+            sh = _rk4_start(y, fn, stepper, work, tag, t, h, prof, sled, timeline)
             X1 = tf[T_X]
         else:
             fill_moved_rails(prof, tracks, sched_i[step], inv_spacing, last, rails, tag)
             sh = shared_values(sched_f[step])
             X1 = sched_f[step, T_X]
             predict(yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
-            evaluate(yp, fp, rails, ws, modes, tag, sh, slip, modal, sinv, False, False, no_sign_change)
+            evaluate(yp, fp, rails, ws, states, tag, sh, sled, False, False)
             correct(y, fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
-        evaluate(y, fnew, rails, ws, modes, tag, sh, slip, modal, sinv, False, True, no_sign_change)
-        if observe_lanes(t1, h, y, fnew, ws, obs, tag, slip, node_bound, bound):
-            n_diverged += observe_slow_inline(t1, y, fnew, ws, obs, tag, slip[4], nodes, nacc, node_bound, bound, peak,
-                                       peak_acc, node_max, status, div)  # fmt: skip
+        evaluate(y, fnew, rails, ws, states, tag, sh, sled, False, True)
+        if observe_lanes(t1, h, y, fnew, ws, tag, observer, out):
+            n_diverged += observe_slow_inline(t1, y, fnew, ws, tag, observer, out)
         if n_diverged == VL:
             return step
         if every > 0 and step % every == 0:
-            record(step // every, t1, X1, y, fnew, ws, tag, hist_t, hist_y, hist_s)
+            record(step // every, t1, X1, y, fnew, ws, tag, samples)
     return n_steps
 
 
-def integrate(problem, run_lanes, seeds):
+def integrate(problem: RideProblem, options: SledyneOptions, run_lanes, seeds):
     """The driver's entry: SLEDYNE mode over every lane batch."""
-    from solver.ride.driver import assemble
-    from solver.ride.results import IntegrationReport
-
     K = problem.inputs
     every = problem.history_every
     n_samples = problem.n_steps // every + 1 if every > 0 else 0
+    schedule = step_schedule(problem)
 
-    sched = step_schedule(problem)
-
-    def chunk(batch):
+    def chunk(batch: LaneBatch) -> LaneOutputs:
         n2, VL = 2 * problem.kernel_system.n_dof, batch.lanes
-        out = batch.outputs(n_samples)
-        steps = ride_batch(batch.y, *scratch(n2, VL), batch.tag, problem.t0, problem.h, problem.n_steps,
-                           batch.profile, K.vel, K.loads, K.load_consts, problem.inv_spacing, K.slip, K.modal,
-                           K.sinv, K.no_sign_change, K.nodes, private_zeros(K.nodes.shape[1]), K.node_bound, problem.bound, out.obs, out.peak, out.peak_acc,
-                           out.node_max, out.status, out.div, every, out.hist_t, out.hist_y, out.hist_s, *sched)  # fmt: skip
-        out.rows = steps // every + 1 if every > 0 else 0
+        out = LaneOutputs.zeros(VL, problem.kernel_system.n_dof, n_samples)
+        taken = ride_batch(batch.y, batch.profile, batch.tag, problem.t0, problem.h, problem.n_steps, every, K.sled,
+                           K.timeline, K.observer(problem.bound), Work.zeros(VL), Stepper.zeros(n2, VL), out.observed,
+                           out.samples, schedule)  # fmt: skip
+        out.rows = taken // every + 1 if every > 0 else 0
+        out.steps = taken
         return out
 
     report = IntegrationReport(
         method="sledyne",
         step=problem.h,
         n_steps=problem.n_steps,
-        steps_per_station=problem.steps_per_station,
+        steps_per_station=options.steps_per_station,
         integrated_time=problem.n_steps * problem.h,
     )
     return assemble(problem, run_lanes(chunk), report, seeds)
