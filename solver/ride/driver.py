@@ -30,7 +30,7 @@ from solver.ride.integrators import converged, sledyne
 from solver.ride.integrators.converged import ConvergedOptions
 from solver.ride.integrators.sledyne import SledyneOptions
 from solver.ride.kernel import N_SLOTS, profile_lanes
-from solver.ride.problem import KernelInputs, LaneBatch, RideProblem
+from solver.ride.problem import KernelInputs, LaneBatch, RideProblem, initial_state
 from solver.ride.records import Modes, NodeBound, Sled, Slippers, Timeline
 from solver.ride.results import EnsembleResult, RideHistory, RideResult
 
@@ -191,22 +191,8 @@ def rail_under_slippers(system: RideSystem, profile: RailProfile, velocity: Velo
 
 def initial_states(system: RideSystem, profile: RailProfile, velocity: Velocity, t0: float, initial) -> np.ndarray:
     """(R, 2n): ``"static"`` (at rest on the slippers), ``"rest"`` (η = 0) or explicit values."""
-    R, n = profile.n_realizations, system.n_dof
-    y0 = np.zeros((R, 2 * n))
-    if isinstance(initial, str):
-        if initial == "rest":
-            return y0
-        if initial != "static":
-            raise RideInputError("initial", f"must be 'static', 'rest' or explicit values, got {initial!r}")
-        y0[:, :n] = system.static_equilibria(rail_under_slippers(system, profile, velocity, t0), t0)
-        return y0
-    given = np.asarray(initial, dtype=float)
-    if given.shape[-1] != 2 * n:
-        raise RideInputError(
-            "initial", f"an explicit initial state needs 2(k+2) = {2 * n} values, got {given.shape[-1]}"
-        )
-    y0[:] = given
-    return y0
+    return initial_state(initial, profile.n_realizations, system.n_dof,
+                         lambda: system.static_equilibria(rail_under_slippers(system, profile, velocity, t0), t0))  # fmt: skip
 
 
 def simulate(

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from solver.rail.profile import RailProfile
 from solver.ride.buffers import private_zeros
 from solver.ride.equations import RideSystem, Velocity
+from solver.ride.errors import RideInputError
 from solver.ride.kernel import (
     N_ABS,
     N_INDEX,
@@ -228,3 +229,21 @@ def lane_history(out: LaneOutputs, b: int, n: int, S: int, keep: np.ndarray) -> 
         state=hs[:, :, W_STATE].astype(np.int8),
         rail=hs[:, :, W_RAIL].copy(),
     )
+
+
+def initial_state(initial, R: int, n: int, static) -> np.ndarray:
+    """(R, 2n) starting states: ``"static"`` (``static()`` gives η at rest on the rails, η̇ = 0),
+    ``"rest"`` (η = 0) or explicit (η, η̇) values for every realization or each."""
+    y0 = np.zeros((R, 2 * n))
+    if isinstance(initial, str):
+        if initial == "rest":
+            return y0
+        if initial != "static":
+            raise RideInputError("initial", f"must be 'static', 'rest' or explicit values, got {initial!r}")
+        y0[:, :n] = static()
+        return y0
+    given = np.asarray(initial, dtype=float)
+    if given.shape[-1] != 2 * n:
+        raise RideInputError("initial", f"an explicit initial state needs 2n = {2 * n} values, got {given.shape[-1]}")
+    y0[:] = given
+    return y0

@@ -15,7 +15,8 @@ from numba import njit
 
 from solver.ride.buffers import private_zeros
 from solver.ride.integrators.sledyne import correct, predict, rk4_combine, rk4_stage
-from solver.ride.spatial.kernel import RAIL_ROWS, WS_ROWS, contact_segments, evaluate, fill_moved_rails, observe, record
+from solver.ride.kernel import record
+from solver.ride.spatial.kernel import RAIL_ROWS, WS_ROWS, contact_segments, evaluate, fill_moved_rails, observe
 
 _jit = njit(cache=True, nogil=True, _nrt=False)
 
@@ -80,9 +81,9 @@ def _rk4_start(y, fn, step, h, sched, load_g, load_a, prof, contacts, inv_spacin
 
 @_jit
 def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
-               inv_spacing, bound, work, obs, peak, peak_acc, status, div, hist_t, hist_y, hist_c):  # fmt: skip
+               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples):  # fmt: skip
     """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``, observing
-    each step and recording every ``every``-th. Returns the steps taken (fewer if every lane diverged)."""
+    each step and recording every ``every``-th into ``samples`` (``records.Samples``). Returns the steps taken (fewer if every lane diverged)."""
     VL = len(tag)
     fh, ws = work.f, work.ws
     work.last[:] = -1
@@ -92,7 +93,7 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, conta
     diverged += observe(t0, 0.0, y, fh[0], ws, tag, contacts, slipper_of, lateral, bound, obs, work.per_slipper,
                         peak, peak_acc, status, div)  # fmt: skip
     if every > 0:
-        record(0, t0, sched[0, S_X], y, fh[0], ws, tag, hist_t, hist_y, hist_c)
+        record(0, t0, sched[0, S_X], y, fh[0], ws, tag, samples)
     c = h / 24.0
     for step in range(1, n_steps + 1):
         t1 = t0 + step * h
@@ -112,5 +113,5 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, conta
         if diverged == VL:
             return step
         if every > 0 and step % every == 0:
-            record(step // every, t1, sched[2 * step, S_X], y, fnew, ws, tag, hist_t, hist_y, hist_c)
+            record(step // every, t1, sched[2 * step, S_X], y, fnew, ws, tag, samples)
     return n_steps

@@ -16,7 +16,8 @@ with S = M_bb − M_bq M_qb: O(n_b·k) a lane, not O(n²).
 Contacts (``contacts`` rows, ``C_*`` columns): the η index of the slipper translation, of its roll
 (the same index with lever 0 for a point slipper), the lever across the railhead, k, c, ε/2, 1/k,
 the profile track it reads and its downtrack offset from the aft-most slipper.
-``ws`` rows per contact: spring, damper, total, state, rail value (``W_*``).
+``ws`` rows per contact: spring, damper, total, state, rail value (``W_*``, the planar kernel's
+slipper rows, so its recorder ``solver.ride.kernel.record`` serves both).
 """
 
 from __future__ import annotations
@@ -201,23 +202,3 @@ def observe(t, h, y, f, ws, tag, contacts, slipper_of, lateral, bound, obs, per_
                     for i in range(n):
                         peak_acc[s, kind, i, b] = f[(n + i) * VL + b]
     return fresh
-
-
-@_jit
-def record(row, t, X, y, f, ws, tag, hist_t, hist_y, hist_c):
-    """One history sample: (t, X̄), (η, η̇, η̈), per contact (spring, damper, total, state, rail)."""
-    VL = len(tag)
-    n2 = y.shape[0] // VL
-    n = n2 // 2
-    hist_t[row, 0] = t
-    hist_t[row, 1] = X
-    for i in range(n2):
-        for b in range(VL):
-            hist_y[row, i, b] = y[i * VL + b]
-    for i in range(n):
-        for b in range(VL):
-            hist_y[row, n2 + i, b] = f[(n + i) * VL + b]
-    for c in range(hist_c.shape[1]):
-        for w in range(WS_ROWS):
-            for b in range(VL):
-                hist_c[row, c, w, b] = ws[(WS_ROWS * c + w) * VL + b]

@@ -20,6 +20,8 @@ from solver.rail.profile import RAIL_OF_SLIPPER, RailProfile
 from solver.ride.buffers import private_zeros
 from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity
 from solver.ride.errors import RideDivergenceError, RideInputError
+from solver.ride.problem import initial_state
+from solver.ride.records import Samples
 from solver.ride.spatial.equations import external_load, static_state
 from solver.ride.spatial.integrator import Work, ride_batch
 from solver.ride.spatial.kernel import (
@@ -253,24 +255,11 @@ def _rails_at(heights, arrays, X, spacing) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _initial(system, heights, arrays, sched, load, spacing, initial) -> np.ndarray:
-    """(R, 2n): ``"static"`` (at rest on the rails), ``"rest"`` (η = 0) or explicit (η, η̇) values."""
-    R, n = heights.shape[0], system.n_dof
-    y0 = np.zeros((R, 2 * n))
-    if not isinstance(initial, str):
-        given = np.asarray(initial, dtype=float)
-        if given.shape[-1] != 2 * n:
-            raise RideInputError(
-                "initial", f"an explicit initial state needs 2n = {2 * n} values, got {given.shape[-1]}"
-            )
-        y0[:] = given
-        return y0
-    if initial == "rest":
-        return y0
-    if initial != "static":
-        raise RideInputError("initial", f"must be 'static', 'rest' or explicit values, got {initial!r}")
-    rail, _ = _rails_at(heights, arrays, sched[0, 0], spacing)
-    y0[:, :n] = static_state(system, rail, load)
-    return y0
+    def static():
+        rail, _ = _rails_at(heights, arrays, sched[0, 0], spacing)
+        return static_state(system, rail, load)
+
+    return initial_state(initial, heights.shape[0], system.n_dof, static)
 
 
 def _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps, every, bound, profile, VL):
@@ -293,7 +282,7 @@ def _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps
         taken = ride_batch(y, prof, (0,) * VL, 0.0, h, n_steps, every, sched, load_g, load_a, arrays.contacts,
                            arrays.slipper_of, arrays.lateral, arrays.mats, inv_spacing, bound,
                            Work.zeros(n, C, S, VL), out["obs"], out["peak"], out["peak_acc"], out["status"],
-                           out["div"], out["hist_t"], out["hist_y"], out["hist_c"])  # fmt: skip
+                           out["div"], Samples(out["hist_t"], out["hist_y"], out["hist_c"]))  # fmt: skip
         out["rows"] = taken // every + 1 if every > 0 else 0
         return np.where(index < R, index, -1), out
 
