@@ -147,14 +147,14 @@ def shared_values(tf):
 
 @_inline
 def fill_rails(prof, tracks, ti, inv_spacing, rails, tag):
-    """The rail under each slipper's segment (eq. 44) for every lane: ``_fill_slipper_rails``."""
+    """The rail under each slipper's segment (eq. 44) for every lane: ``fill_segment_rails``."""
     for s in range(N_SLOTS):
-        _fill_slipper_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
+        fill_segment_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
 
 
 @_inline
-def _fill_slipper_rails(prof, track, i, s, inv_spacing, rails, tag):
-    """Rows R_Y0, R_DY, R_SLOPE of slipper s: y_0, y_1 − y_0 and (y_1 − y_0)/Δ at stations i, i+1
+def fill_segment_rails(prof, track, i, s, inv_spacing, rails, tag):
+    """Rows R_Y0, R_DY, R_SLOPE of slipper (or 3-D contact) s: y_0, y_1 − y_0 and (y_1 − y_0)/Δ at stations i, i+1
     of ``track``, for every lane (``prof`` is (tracks, stations, VL)). Worked out once per segment
     rather than at every evaluation (twice a step, ten steps a segment in SLEDYNE mode)."""
     VL = len(tag)
@@ -185,7 +185,7 @@ def fill_moved_rails(prof, tracks, ti, inv_spacing, last, rails, tag):
     for s in range(N_SLOTS):
         if ti[s] != last[s]:
             last[s] = ti[s]
-            _fill_slipper_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
+            fill_segment_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
 
 
 @_inline

@@ -15,8 +15,8 @@ from numba import njit
 
 from solver.ride.buffers import private_zeros
 from solver.ride.integrators.sledyne import correct, predict, rk4_combine, rk4_stage
-from solver.ride.kernel import record
-from solver.ride.spatial.kernel import RAIL_ROWS, WS_ROWS, contact_segments, evaluate, fill_moved_rails, observe
+from solver.ride.kernel import RAIL_ROWS, WS_ROWS, record
+from solver.ride.spatial.kernel import contact_segments, evaluate, fill_moved_rails, observe
 
 _jit = njit(cache=True, nogil=True, _nrt=False)
 

@@ -16,6 +16,7 @@ with S = M_bb − M_bq M_qb: O(n_b·k) a lane, not O(n²).
 Contacts (``contacts`` rows, ``C_*`` columns): the η index of the slipper translation, of its roll
 (the same index with lever 0 for a point slipper), the lever across the railhead, k, c, ε/2, 1/k,
 the profile track it reads and its downtrack offset from the aft-most slipper.
+``rails`` rows per contact: the planar kernel's per-slipper segment rows (``fill_segment_rails``).
 ``ws`` rows per contact: spring, damper, total, state, rail value (``W_*``, the planar kernel's
 slipper rows, so its recorder ``solver.ride.kernel.record`` serves both).
 """
@@ -29,17 +30,26 @@ from numba import njit
 
 from solver.ride.contact import natural_slipper_force
 from solver.ride.fma import fma
+from solver.ride.kernel import (
+    R_DY,
+    R_SLOPE,
+    R_Y0,
+    RAIL_ROWS,
+    STATION_SNAP,
+    W_DAMPER,
+    W_RAIL,
+    W_SPRING,
+    W_STATE,
+    W_TOTAL,
+    WS_ROWS,
+    fill_segment_rails,
+)
 
 C_DOF, C_ROLL, C_LEVER, C_K, C_C, C_GAP, C_INVK, C_TRACK, C_OFFSET = range(9)
 CONTACT_COLUMNS = 9
-W_SPRING, W_DAMPER, W_TOTAL, W_STATE, W_RAIL = range(5)
-WS_ROWS = 5
-R_Y0, R_DY, R_SLOPE = range(3)  # a contact's rail segment: y_0, y_1 − y_0, (y_1 − y_0)/Δ
-RAIL_ROWS = 3
 VERTICAL_PEAK, LATERAL_PEAK, RESULTANT_PEAK = range(3)
 P_ABS, P_SIGNED, P_TIME = range(3)
 DIV_NONE, DIV_CONTACT, DIV_NONFINITE = range(3)
-STATION_SNAP = 1e-9  # as the planar kernel: a position this close to a station starts its segment
 
 _jit = njit(cache=True, nogil=True, _nrt=False)
 _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
@@ -61,19 +71,10 @@ def contact_segments(X, contacts, inv_spacing, n_stations, segment, fraction):
 @_inline
 def fill_moved_rails(prof, contacts, segment, inv_spacing, last, rails, tag):
     """Copy each contact's segment (y_0, Δy, slope) for every lane when it moved onto a new one."""
-    VL = len(tag)
     for c in range(contacts.shape[0]):
-        i = segment[c]
-        if i == last[c]:
-            continue
-        last[c] = i
-        track = int(contacts[c, C_TRACK])
-        p0, p1 = prof[track, i], prof[track, i + 1]
-        for b in range(VL):
-            dy = p1[b] - p0[b]
-            rails[(RAIL_ROWS * c + R_Y0) * VL + b] = p0[b]
-            rails[(RAIL_ROWS * c + R_DY) * VL + b] = dy
-            rails[(RAIL_ROWS * c + R_SLOPE) * VL + b] = dy * inv_spacing
+        if segment[c] != last[c]:
+            last[c] = segment[c]
+            fill_segment_rails(prof, int(contacts[c, C_TRACK]), segment[c], c, inv_spacing, rails, tag)
 
 
 @_inline

@@ -20,6 +20,7 @@ from solver.rail.profile import RAIL_OF_SLIPPER, RailProfile
 from solver.ride.buffers import private_zeros
 from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity
 from solver.ride.errors import RideDivergenceError, RideInputError
+from solver.ride.kernel import WS_ROWS
 from solver.ride.problem import initial_state
 from solver.ride.records import Samples
 from solver.ride.spatial.equations import external_load, static_state
@@ -33,7 +34,6 @@ from solver.ride.spatial.kernel import (
     P_TIME,
     RESULTANT_PEAK,
     VERTICAL_PEAK,
-    WS_ROWS,
 )
 from solver.ride.spatial.linearized import engaged_matrices
 from solver.ride.spatial.system import LATERAL, SpatialSystem
