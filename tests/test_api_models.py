@@ -17,15 +17,19 @@ def api(tmp_path):
 def test_a_deck_is_stored_once_by_content_and_named_by_its_hash(api):
     client, key, _ = api
     first = upload_deck(client, key)
-    assert first["kind"] == "structural" and first["format"] == "bdf" and first["units"] == "in-lbf-s"
+    assert first["kind"] == "structural"
+    assert first["format"] == "bdf"
+    assert first["units"] == "in-lbf-s"
     assert first["ref"] == "archive:" + first["content_hash"]
     r = client.post("/api/v1/models", files={"file": ("sled.bdf", DECK.read_bytes())}, headers={"X-API-Key": key})
-    assert r.status_code == 200 and r.json()["id"] == first["id"]  # the same content: the same model
+    assert r.status_code == 200
+    assert r.json()["id"] == first["id"]  # the same content: the same model
     assert r.headers["location"] == f"/api/v1/models/{first['content_hash']}"
     for ref in (first["id"], first["content_hash"]):
         assert client.get(f"/api/v1/models/{ref}").json()["id"] == first["id"]
     doc = client.get(f"/api/v1/models/{first['id']}/document")
-    assert doc.content == DECK.read_bytes() and doc.headers["etag"] == f'"{first["content_hash"]}"'
+    assert doc.content == DECK.read_bytes()
+    assert doc.headers["etag"] == f'"{first["content_hash"]}"'
     again = client.get(f"/api/v1/models/{first['id']}/document", headers={"If-None-Match": doc.headers["etag"]})
     assert again.status_code == 304
 
@@ -37,16 +41,20 @@ def test_native_and_modal_models(api, tmp_path):
     client, key, _ = api
     model = load_model(DECK)
     native = client.post("/api/v1/models", json=json.loads(model.model_dump_json()), headers={"X-API-Key": key})
-    assert native.status_code == 201 and native.json()["kind"] == "structural" and native.json()["format"] == "json"
+    assert native.status_code == 201
+    assert native.json()["kind"] == "structural"
+    assert native.json()["format"] == "json"
     modal, _ = build_modal_model(model, SLIPPER_GRIDS, 6)
     r = client.post(
         "/api/v1/models",
         content=modal.model_dump_json(),
         headers={"X-API-Key": key, "Content-Type": "application/json"},
     )
-    assert r.status_code == 201 and r.json()["kind"] == "modal"
+    assert r.status_code == 201
+    assert r.json()["kind"] == "modal"
     modes = client.get(f"/api/v1/models/{r.json()['id']}/modes").json()
-    assert modes["frequencies_hz"] == modal.frequencies_hz and len(modes["shapes"]) == 6
+    assert modes["frequencies_hz"] == modal.frequencies_hz
+    assert len(modes["shapes"]) == 6
 
 
 def test_malformed_models_are_422_naming_the_problem(api):
@@ -55,7 +63,8 @@ def test_malformed_models_are_422_naming_the_problem(api):
     bad_card = client.post(
         "/api/v1/models", content=b"GRID    1               0.      0.      0.\nCFOO    1       2\n", headers=h
     )
-    assert bad_card.status_code == 422 and bad_card.headers["content-type"] == "application/problem+json"
+    assert bad_card.status_code == 422
+    assert bad_card.headers["content-type"] == "application/problem+json"
     assert "CFOO" in bad_card.json()["detail"]
     for body, ctype in (
         (b"\xff\xfe\x00", "text/plain"),
@@ -74,7 +83,8 @@ def test_malformed_models_are_422_naming_the_problem(api):
         "slippers": [],
     }
     r = client.post("/api/v1/models", json=modal, headers={"X-API-Key": key})
-    assert r.status_code == 422 and any(e["field"] == "masses.0" for e in r.json()["errors"])
+    assert r.status_code == 422
+    assert any(e["field"] == "masses.0" for e in r.json()["errors"])
     r = client.post("/api/v1/models", content=b"x", headers={"X-API-Key": key, "Content-Type": "image/png"})
     assert r.status_code == 415
 
@@ -83,7 +93,8 @@ def test_oversized_uploads_are_413_before_they_are_read(api):
     client, key, _ = api
     big = b"$ padding\n" * 30_000
     r = client.post("/api/v1/models", content=big, headers={"X-API-Key": key, "Content-Type": "text/plain"})
-    assert r.status_code == 413 and r.json()["limit"] == 200_000
+    assert r.status_code == 413
+    assert r.json()["limit"] == 200_000
 
     def stream():  # no Content-Length: the limit is enforced while reading
         for _ in range(30):
@@ -99,7 +110,8 @@ def test_keys_unknown_ids_and_ownership(api, tmp_path):
     client, key, read_key = api
     assert client.post("/api/v1/models", content=DECK.read_bytes()).status_code == 401
     r = client.post("/api/v1/models", content=DECK.read_bytes(), headers={"X-API-Key": "sk_nope_nope"})
-    assert r.status_code == 401 and r.headers["www-authenticate"].startswith("ApiKey")
+    assert r.status_code == 401
+    assert r.headers["www-authenticate"].startswith("ApiKey")
     assert client.post("/api/v1/models", content=DECK.read_bytes(), headers={"X-API-Key": read_key}).status_code == 403
     model = upload_deck(client, key)
     assert client.get("/api/v1/models/999").status_code == 404
@@ -123,7 +135,8 @@ def test_keys_are_stored_as_hashes(api):
     client, key, _ = api
     with Session(client.app.state.archive.engine) as s:
         stored = [(r.key_hash, r.prefix) for r in s.scalars(select(ApiKey))]
-    assert all(key not in h and len(h) == 64 for h, _ in stored)
+    assert all(key not in h for h, _ in stored)
+    assert all(len(h) == 64 for h, _ in stored)
     assert key.split("_")[1] in [p for _, p in stored]
 
 
@@ -147,9 +160,8 @@ def test_modes_are_computed_once_and_match_the_solver(api):
     archive = client.app.state.archive
     assert len(archive.list_artifacts(model_id=model["id"]).items) == 1
     second = client.get(f"/api/v1/models/{model['id']}/modes?{query}")
-    assert (
-        second.headers["etag"] == first.headers["etag"] and len(archive.list_artifacts(model_id=model["id"]).items) == 1
-    )
+    assert second.headers["etag"] == first.headers["etag"]
+    assert len(archive.list_artifacts(model_id=model["id"]).items) == 1
     assert (
         client.get(
             f"/api/v1/models/{model['id']}/modes?{query}", headers={"If-None-Match": first.headers["etag"]}
@@ -157,7 +169,8 @@ def test_modes_are_computed_once_and_match_the_solver(api):
         == 304
     )
     h5 = client.get(f"/api/v1/models/{model['id']}/modes?{query}", headers={"Accept": "application/x-hdf5"})
-    assert h5.status_code == 200 and h5.content[:4] == b"\x89HDF"
+    assert h5.status_code == 200
+    assert h5.content[:4] == b"\x89HDF"
     assert client.get(f"/api/v1/models/{model['id']}/modes?slippers=F1:99999").status_code == 422
     assert client.get(f"/api/v1/models/{model['id']}/modes?slippers=garbage").status_code == 422
     assert client.get(f"/api/v1/models/{model['id']}/modes", headers={"Accept": "image/png"}).status_code == 406
@@ -174,8 +187,10 @@ def test_listing_is_cursor_paginated(api):
         )
         ids.append(r.json()["id"])
     page = client.get("/api/v1/models?limit=2")
-    assert [m["id"] for m in page.json()["items"]] == ids[:2] and 'rel="next"' in page.headers["link"]
+    assert [m["id"] for m in page.json()["items"]] == ids[:2]
+    assert 'rel="next"' in page.headers["link"]
     rest = client.get(f"/api/v1/models?limit=2&cursor={page.json()['next_cursor']}").json()
-    assert [m["id"] for m in rest["items"]] == ids[2:] and rest["next_cursor"] is None
+    assert [m["id"] for m in rest["items"]] == ids[2:]
+    assert rest["next_cursor"] is None
     assert client.get("/api/v1/models?cursor=bogus").status_code == 422
     assert client.get("/api/v1/models?limit=0").status_code == 422

@@ -66,10 +66,12 @@ def test_round_trip_keeps_dtype_shape_and_bits(store):
     assert sorted(back) == sorted(arrays)
     for name, a in arrays.items():
         a = np.asarray(a)
-        assert back[name].dtype == a.dtype and back[name].shape == a.shape, name
+        assert back[name].dtype == a.dtype, name
+        assert back[name].shape == a.shape, name
         np.testing.assert_array_equal(back[name], a)
     info = store.names(stored.content_hash)
-    assert info["slipper_force"].shape == (4, 5000) and info["gap"].shape == ()
+    assert info["slipper_force"].shape == (4, 5000)
+    assert info["gap"].shape == ()
 
 
 def test_writing_the_same_content_twice_is_a_no_op(store):
@@ -78,7 +80,8 @@ def test_writing_the_same_content_twice_is_a_no_op(store):
     stat = path.stat()
     again = store.put(dict(reversed(list(sample().items()))))
     assert again == first
-    assert path.stat().st_ino == stat.st_ino and path.stat().st_mtime_ns == stat.st_mtime_ns
+    assert path.stat().st_ino == stat.st_ino
+    assert path.stat().st_mtime_ns == stat.st_mtime_ns
     files = [p for p in store.root.rglob("*") if p.is_file()]
     assert files == [path]  # one file, no temporaries left
 
@@ -134,7 +137,8 @@ def test_the_layout_lets_a_strided_read_skip_the_rest_of_the_file(store):
     counting = CountingFile(store.path(h))
     try:
         with h5py.File(counting, "r") as f:
-            assert f["a"].chunks is None and f["a"].compression is None
+            assert f["a"].chunks is None
+            assert f["a"].compression is None
             np.testing.assert_array_equal(f["a"][::100_000], expected)
     finally:
         counting.close()

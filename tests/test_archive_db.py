@@ -99,10 +99,12 @@ def test_settings_defaults_and_environment(monkeypatch, tmp_path):
     monkeypatch.setenv("SLEDYNE_ARRAY_DIR", str(tmp_path / "shared-arrays"))
     s = ArchiveSettings()
     assert s.database_url == f"sqlite:///{tmp_path}/archive.sqlite3"
-    assert s.array_dir == tmp_path / "shared-arrays" and s.table_dir == tmp_path / "tables"
+    assert s.array_dir == tmp_path / "shared-arrays"
+    assert s.table_dir == tmp_path / "tables"
     with Archive.open(ArchiveSettings(data_dir=tmp_path / "fresh", array_dir=None)) as archive:
         assert (tmp_path / "fresh" / "archive.sqlite3").is_file()
-        assert archive.arrays.root == tmp_path / "fresh" / "arrays" and archive.arrays.root.is_dir()
+        assert archive.arrays.root == tmp_path / "fresh" / "arrays"
+        assert archive.arrays.root.is_dir()
     monkeypatch.setenv("SLEDYNE_DATABASE_URL", "postgresql://u@db.example/sledyne")
     assert ArchiveSettings().database_url == "postgresql://u@db.example/sledyne"
 

@@ -71,13 +71,16 @@ def test_the_study_table_has_one_typed_row_per_study_run(archive):
     assert {k: len(v) for k, v in by_status.items()} == {"succeeded": 5, "failed": 1, "queued": 3}
     done = by_status["succeeded"][0]
     assert done["summary.slippers.F1.peak"] == 1000.0 + done["run_id"]
-    assert done["seed_entropy"] == str(2**120 + 1) and done["spawn_key"] == [done["case_index"], done["realization"]]
-    assert done["duration_s"] >= 0 and done["arrays_hash"] is not None
+    assert done["seed_entropy"] == str(2**120 + 1)
+    assert done["spawn_key"] == [done["case_index"], done["realization"]]
+    assert done["duration_s"] >= 0
+    assert done["arrays_hash"] is not None
     assert [r["summary.strain_energy"] is None for r in by_status["succeeded"]] == [
         r["run_id"] % 2 == 0 for r in by_status["succeeded"]
     ]
     pending = by_status["queued"][0]
-    assert pending["summary.slippers.F1.peak"] is None and pending["started_at"] is None
+    assert pending["summary.slippers.F1.peak"] is None
+    assert pending["started_at"] is None
     assert '"diverged"' in by_status["failed"][0]["error"]
     assert rows[4]["case.k.F"] == 9.6e5
 
@@ -87,7 +90,8 @@ def test_write_parquet_is_readable_and_content_addressed(archive):
     while (run := archive.claim_next("w", study_id=study.id)) is not None:
         archive.complete_run(run.id, summary_of(run.id))
     path = archive.write_parquet(study.id)
-    assert path.parent.parent == archive.table_dir and path.suffix == ".parquet"
+    assert path.parent.parent == archive.table_dir
+    assert path.suffix == ".parquet"
     back = pq.read_table(path)
     assert back.equals(archive.study_table(study.id))
     assert back.schema.field("summary.steps").type == pa.int64()
@@ -95,7 +99,8 @@ def test_write_parquet_is_readable_and_content_addressed(archive):
     assert archive.write_parquet(study.id) == path  # unchanged content: the same file, one artifact
     [artifact] = archive.list_artifacts(study_id=study.id).items
     assert (artifact.kind, artifact.media_type) == ("study-table", PARQUET_MEDIA_TYPE)
-    assert archive.artifact_path(artifact) == path and artifact.size == path.stat().st_size
+    assert archive.artifact_path(artifact) == path
+    assert artifact.size == path.stat().st_size
 
 
 def test_mixed_and_odd_values_fall_back_to_json_text():
@@ -110,9 +115,11 @@ def test_mixed_and_odd_values_fall_back_to_json_text():
         ]
     )
     types = {f.name: f.type for f in table.schema}
-    assert types["summary.mixed"] == pa.string() and types["summary.nested_list"] == pa.string()
+    assert types["summary.mixed"] == pa.string()
+    assert types["summary.nested_list"] == pa.string()
     assert types["summary.big"] == pa.string()  # beyond int64: exact as JSON text
-    assert types["summary.ints"] == pa.list_(pa.int64()) and types["case.x"] == pa.float64()
+    assert types["summary.ints"] == pa.list_(pa.int64())
+    assert types["case.x"] == pa.float64()
     assert table.column("summary.mixed").to_pylist() == ["1", '"one"', None]
     assert table.column("summary.big").to_pylist() == [str(2**70), "1", None]
 

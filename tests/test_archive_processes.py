@@ -82,10 +82,12 @@ def test_a_writer_killed_mid_completion_leaves_nothing_half_written(archive, set
     assert artifact_rows(archive) == 0
     finals, temps = visible_files(archive)
     if point == "arrays-temp-written":
-        assert finals == [] and len(temps) == 1  # an orphan under a temporary name only
+        assert finals == []
+        assert len(temps) == 1  # an orphan under a temporary name only
         assert not archive.arrays.exists(digest)
     else:
-        assert finals == [f"{digest}.h5"] and temps == []
+        assert finals == [f"{digest}.h5"]
+        assert temps == []
         archive.arrays.get(digest, verify=True)  # complete: it was published whole or not at all
     assert archive.get_study(study.id).status == StudyStatus.RUNNING
 
@@ -96,7 +98,9 @@ def test_a_writer_killed_mid_completion_leaves_nothing_half_written(archive, set
     assert proc.wait(timeout=120) == 0, proc.communicate()[1]
 
     done = archive.get_run(run.id)
-    assert done.status == RunStatus.SUCCEEDED and done.summary == summary and done.arrays_hash == digest
+    assert done.status == RunStatus.SUCCEEDED
+    assert done.summary == summary
+    assert done.arrays_hash == digest
     assert artifact_rows(archive) == 1
     assert visible_files(archive)[0] == [f"{digest}.h5"]
     assert archive.get_study(study.id).status == StudyStatus.SUCCEEDED
@@ -118,7 +122,8 @@ def test_draining_workers_claim_each_run_exactly_once(archive, settings, tmp_pat
     everything = [run_id for ids in claimed for run_id in ids]
     members = archive.study_runs(study.id)
     assert sorted(everything) == sorted(m.run.id for m in members)  # each run once, none missed
-    assert all(m.run.status == RunStatus.SUCCEEDED and m.run.attempt == 1 for m in members)
+    assert all(m.run.status == RunStatus.SUCCEEDED for m in members)
+    assert all(m.run.attempt == 1 for m in members)
     # They did contend: more than one worker got a share. (Not necessarily all four: SQLite's busy
     # handler is not fair, and at ~30 ms a run one worker can be shut out of a 60-run study.)
     assert sum(1 for ids in claimed if ids) >= 2, [len(ids) for ids in claimed]

@@ -45,7 +45,8 @@ def test_put_model_is_idempotent_by_content(archive):
     assert archive.put_model(deck + "$ comment\n", "bdf").id != first.id  # a deck's bytes are its identity
     native = archive.put_model('{"grids": [1, 2], "units": "in-lbf-s"}', "json")
     same = archive.put_model('{ "units": "in-lbf-s",\n  "grids": [1,2] }', "json")  # JSON: by value
-    assert same.id == native.id and same.document == '{"grids": [1, 2], "units": "in-lbf-s"}'  # first kept
+    assert same.id == native.id
+    assert same.document == '{"grids": [1, 2], "units": "in-lbf-s"}'  # first kept
     assert count(archive, Model) == 3
     got = archive.get_model(first.content_hash)
     assert (got.document, got.title, got.units, got.owner) == (deck, "MX forebody", "in-lbf-s", "eng")
@@ -84,7 +85,8 @@ def test_run_identity_is_inputs_and_seed_and_runs_are_shared_between_studies(arc
     assert archive.get_study(a.id).status == StudyStatus.SUCCEEDED
     # A second study asking for the same computation: a cache hit, already succeeded, no new run.
     b = archive.create_study('{"study": "b"}', [{"k": 1}] * 6, [same])
-    assert b.status == StudyStatus.SUCCEEDED and count(archive, Run) == 1
+    assert b.status == StudyStatus.SUCCEEDED
+    assert count(archive, Run) == 1
     [member] = archive.study_runs(b.id)
     assert (member.case_index, member.realization, member.run.id) == (5, 9, run.id)
     assert archive.get_run(run.id).inputs == {"ride": '{"v": 24000.0, "t_f": 2.001}'}  # verbatim
@@ -123,17 +125,21 @@ def test_claim_heartbeat_complete(archive):
     assert (run.status, run.attempt, run.worker) == (RunStatus.RUNNING, 1, "worker-1")
     assert archive.claim_run(first.id, "worker-2") is None  # one claim only
     assert archive.get_study(study.id).status == StudyStatus.RUNNING
-    assert archive.heartbeat(run.id, "worker-1") and not archive.heartbeat(run.id, "worker-2")
+    assert archive.heartbeat(run.id, "worker-1")
+    assert not archive.heartbeat(run.id, "worker-2")
     done = archive.complete_run(run.id, {"peak_force": np.float64(5.5e4), "diverged_at": np.nan}, arrays_of(3))
-    assert done.status == RunStatus.SUCCEEDED and done.summary == {"peak_force": 5.5e4, "diverged_at": None}
+    assert done.status == RunStatus.SUCCEEDED
+    assert done.summary == {"peak_force": 5.5e4, "diverged_at": None}
     assert done.provenance["software"]["numpy"] == np.__version__
-    assert done.provenance["worker"] == "worker-1" and done.provenance["attempt"] == 1
+    assert done.provenance["worker"] == "worker-1"
+    assert done.provenance["attempt"] == 1
     assert archive.claim_run(run.id, "worker-3") is None  # a succeeded run is never claimed again
     assert not archive.heartbeat(run.id, "worker-1")
     back = archive.arrays.get(done.arrays_hash, verify=True)
     np.testing.assert_array_equal(back["history_4"], arrays_of(3)["history_4"])
     [artifact] = archive.list_artifacts(run_id=run.id).items
-    assert artifact.content_hash == done.arrays_hash and archive.artifact_path(artifact).is_file()
+    assert artifact.content_hash == done.arrays_hash
+    assert archive.artifact_path(artifact).is_file()
     assert archive.study_progress(study.id) == {
         "queued": 1,
         "running": 0,
@@ -172,10 +178,12 @@ def test_a_failure_never_overwrites_a_success(archive):
     except FloatingPointError as exc:
         failed = archive.fail_run(bad.id, exc)
     assert failed.status == RunStatus.FAILED
-    assert failed.error["title"] == "FloatingPointError" and "1.234" in failed.error["detail"]
+    assert failed.error["title"] == "FloatingPointError"
+    assert "1.234" in failed.error["detail"]
     assert "Traceback" in failed.error["traceback"]
     finished = archive.get_study(study.id)
-    assert finished.status == StudyStatus.FAILED and finished.error == {"failed_runs": 1}
+    assert finished.status == StudyStatus.FAILED
+    assert finished.error == {"failed_runs": 1}
     assert finished.finished_at is not None
 
 
@@ -202,7 +210,8 @@ def test_stale_runs_are_requeued_then_failed_at_the_attempt_bound(settings):
         assert archive.heartbeat(b.id, "w2")  # w2 is alive; w1 went silent at t = 0
         clock.advance(20)
         result = archive.reap_stale(older_than_s=60, max_attempts=2)
-        assert result.requeued == (a.id,) and result.failed == ()
+        assert result.requeued == (a.id,)
+        assert result.failed == ()
         lost = archive.get_run(a.id)
         assert (lost.status, lost.worker, lost.error["type"]) == (RunStatus.QUEUED, None, "stale-heartbeat")
         assert not archive.heartbeat(a.id, "w1")  # the lost worker, if it comes back, is told to stop
@@ -227,7 +236,9 @@ def test_the_attempt_bound_fails_a_run_that_keeps_losing_its_worker(settings):
             result = archive.reap_stale(older_than_s=300, max_attempts=3)
             assert (result.requeued, result.failed) == (((run_id,), ()) if attempt < 3 else ((), (run_id,)))
         final = archive.get_run(run_id)
-        assert final.status == RunStatus.FAILED and final.attempt == 3 and final.error["attempt"] == 3
+        assert final.status == RunStatus.FAILED
+        assert final.attempt == 3
+        assert final.error["attempt"] == 3
         assert archive.get_study(study.id).status == StudyStatus.FAILED
         assert archive.claim_run(run_id, "w4") is None
 
@@ -242,7 +253,8 @@ def test_cancel_study(archive):
     other = archive.create_study('{"other": true}', [{}], [shared])
 
     canceled = archive.cancel_study(study.id)
-    assert canceled.status == StudyStatus.CANCELED and canceled.finished_at is not None
+    assert canceled.status == StudyStatus.CANCELED
+    assert canceled.finished_at is not None
     statuses = {m.run.id: m.run.status for m in archive.study_runs(study.id)}
     assert statuses[running.id] == RunStatus.RUNNING  # cooperative: told at its next heartbeat
     assert statuses[third.id] == RunStatus.QUEUED  # still needed by the other study
@@ -268,7 +280,8 @@ def test_pending_runs_resume_an_interrupted_study(settings):
         second.clock = clock
         pending = second.pending_runs(study.id)
         assert [(m.case_index, m.realization) for m in pending] == [(1, 0), (1, 1), (1, 2)]
-        assert pending[0].run.id == in_hand.id and pending[0].run.status == RunStatus.RUNNING
+        assert pending[0].run.id == in_hand.id
+        assert pending[0].run.status == RunStatus.RUNNING
         assert second.reap_stale(older_than_s=600, max_attempts=3).requeued == (in_hand.id,)
         while (run := second.claim_next("runner-2", study_id=study.id)) is not None:
             second.complete_run(run.id, {"peak": float(run.id)})
@@ -289,7 +302,8 @@ def test_cursor_pagination_is_stable_and_complete(archive):
             break
         cursor = page.next_cursor
         archive.put_model(f"inserted after page {len(seen)}\n", "bdf")  # inserts do not shift pages
-    assert seen == sorted(seen) and len(seen) == len(set(seen)) == 9
+    assert seen == sorted(seen)
+    assert len(seen) == len(set(seen)) == 9
     study = study_of(archive, 2, 5)
     page = archive.list_runs(study_id=study.id, limit=4)
     with pytest.raises(ValueError, match="different listing"):
@@ -299,7 +313,8 @@ def test_cursor_pagination_is_stable_and_complete(archive):
     with pytest.raises(ValueError, match="not a cursor"):
         archive.list_models(cursor="garbage!")
     rest = archive.list_runs(study_id=study.id, limit=100, cursor=page.next_cursor)
-    assert len(page.items) + len(rest.items) == 10 and rest.next_cursor is None
+    assert len(page.items) + len(rest.items) == 10
+    assert rest.next_cursor is None
     assert [s.id for s in archive.list_studies(status="queued").items] == [study.id]
     assert archive.list_studies(status=StudyStatus.SUCCEEDED).items == []
 

@@ -49,7 +49,8 @@ def test_static_json_of_the_delta_wing():
     assert set(out) == {"displacements", "strain_energy"}
     assert out["displacements"]["16"][2] == pytest.approx(-4.237940e-01, rel=1e-5)
     assert out["strain_energy"] == pytest.approx(0.5 * 500 * 4.237940e-01, rel=1e-5)
-    assert len(out["displacements"]) == 48 and all(len(v) == 6 for v in out["displacements"].values())
+    assert len(out["displacements"]) == 48
+    assert all(len(v) == 6 for v in out["displacements"].values())
 
 
 def test_schema_model_is_the_json_schema_of_the_native_format():
@@ -63,5 +64,6 @@ def test_invalid_native_model_names_the_field(tmp_path):
         yaml.safe_dump({"grids": [{"id": 1, "xyz": [0, 0, 0]}], "rods": [{"id": 1, "pid": 1, "grids": [1, "x"]}]})
     )
     proc = sledyne("modes", path)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
     assert "rods.0.grids.1" in proc.stderr

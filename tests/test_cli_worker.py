@@ -32,9 +32,11 @@ def test_worker_processes_yield_to_the_api_by_default():
     assert base.stdout.split()[:2] == ["nice", str(min(19, start + 10))]
     assert "--concurrency=1" in base.stdout
     own = probe("--concurrency", "1", "--nice", "0")
-    assert own.returncode == 0 and own.stdout.split()[:2] == ["nice", str(start)]
+    assert own.returncode == 0
+    assert own.stdout.split()[:2] == ["nice", str(start)]
 
 
 def test_an_impossible_niceness_is_refused():
     r = probe("--nice", "25")
-    assert r.returncode == 2 and "--nice must be between 0 and 19" in r.stderr
+    assert r.returncode == 2
+    assert "--nice must be between 0 and 19" in r.stderr

@@ -51,42 +51,51 @@ def test_json_summary_and_history_csv(spec_dir, capsys):
     names = [s["slipper"] for s in summary["slippers"]]
     assert names == ["F1", "F2", "A1", "A2"]
     for s in summary["slippers"]:
-        assert s["peak_force"] > 0 and 0 <= s["time"] <= 0.2
+        assert s["peak_force"] > 0
+        assert 0 <= s["time"] <= 0.2
         assert set(s["accelerations"]) == {"z", "theta", "q1", "q2", "q3", "q4", "q5", "q6"}
     row = summary["table2"][0]
     assert row["unit"] == "in/s^2/1e5"
     first = summary["slippers"][0]
     assert row["z"] == pytest.approx(first["accelerations"]["z"] * 1e-5)
     assert summary["max_node_acceleration"]["unit"] == "in/s^2"
-    assert summary["inertial"] and "strain_energy" not in summary["inertial"][0]  # no FE model here
+    assert summary["inertial"]
+    assert "strain_energy" not in summary["inertial"][0]  # no FE model here
     with open(hist) as fh:
         rows = list(csv.reader(fh))
     header = rows[0]
     assert header[:4] == ["t [s]", "X [in]", "z [in]", "theta [rad]"]
-    assert "z_ddot [in/s^2]" in header and "F1_force [lbf]" in header and "A2_rail [in]" in header
+    assert "z_ddot [in/s^2]" in header
+    assert "F1_force [lbf]" in header
+    assert "A2_rail [in]" in header
     assert any(h.startswith("F1_state [") for h in header)
-    assert len(rows) - 1 == summary["history"]["rows"] and all(len(r) == len(header) for r in rows[1:])
+    assert len(rows) - 1 == summary["history"]["rows"]
+    assert all(len(r) == len(header) for r in rows[1:])
 
 
 def test_text_report_names_table_2_and_the_notes(spec_dir, capsys):
     assert main(["ride", str(write(spec_dir, base_spec()))]) == 0
     out = capsys.readouterr().out
     assert "Table 2: accelerations at each slipper's peak, in/s^2/1e5" in out
-    assert "largest mass-point acceleration" in out and " g at t = " in out
+    assert "largest mass-point acceleration" in out
+    assert " g at t = " in out
     assert "note: slipper damping gives the rigid sled ζ =" in out
 
 
 def test_ensemble_statistics(spec_dir, capsys):
     assert main(["ride", str(write(spec_dir, base_spec(realizations=3, duration=0.1))), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert summary["realizations"] == 3 and len(summary["peak_forces"]) == 3
+    assert summary["realizations"] == 3
+    assert len(summary["peak_forces"]) == 3
     assert len({tuple(r) for r in summary["peak_forces"]}) == 3  # independent rails
     assert [s["spawn_key"] for s in summary["seeds"]] == [[0], [1], [2]]
 
 
 def test_the_bundled_example_spec_is_valid():
     spec = RideSpec.model_validate(yaml.safe_load((ROOT / "examples" / "thesis_baseline_ride.yaml").read_text()))
-    assert spec.slippers.stiffness == 9.6e5 and spec.slippers.gap == 0.125 and spec.velocity == 24000.0
+    assert spec.slippers.stiffness == 9.6e5
+    assert spec.slippers.gap == 0.125
+    assert spec.velocity == 24000.0
 
 
 def test_schema_ride_is_json_schema():
@@ -177,7 +186,8 @@ def test_step_too_coarse_for_the_highest_mode(spec_dir, capsys):
     spec = base_spec(integrator={"steps_per_station": 0.5})
     assert main(["ride", str(write(spec_dir, spec))]) == 2
     err = capsys.readouterr().err
-    assert "integrator.steps_per_station: the step h = " in err and "stable for h·|λ| ≤ 0.89" in err
+    assert "integrator.steps_per_station: the step h = " in err
+    assert "stable for h·|λ| ≤ 0.89" in err
 
 
 def test_profile_shorter_than_the_run(spec_dir):

@@ -114,7 +114,8 @@ def test_resonance_with_appendix_a_damping():
     # hand evaluation of eqs. (20)-(23) for this sled
     c_b = 0.25 * 2 * xi * math.sqrt(2 * k * M_SLED)
     c_p = 2 * xi * math.sqrt(I_SLED * 2 * k * LEVER**2) / (2 * 2 * LEVER**2)
-    assert d.forward == pytest.approx(c_b + c_p, rel=1e-14) and d.aft == pytest.approx(c_b + c_p, rel=1e-14)
+    assert d.forward == pytest.approx(c_b + c_p, rel=1e-14)
+    assert d.aft == pytest.approx(c_b + c_p, rel=1e-14)
     zeta, _ = realized_damping_ratios(
         mass=M_SLED, inertia=I_SLED, levers=[LEVER, LEVER, -LEVER, -LEVER], stiffness=[k] * 4, damping=[d.forward] * 4
     )

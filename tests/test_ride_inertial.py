@@ -108,9 +108,12 @@ def test_force_cards_and_the_static_deck_round_trip(sled, tmp_path):
     assert len(lines) == 2 * len(P)
     for i, p in enumerate(P):
         head, tail = lines[2 * i], lines[2 * i + 1]
-        assert head.startswith("FORCE*") and int(head[8:24]) == 7 and int(head[24:40]) == modal.grids[i]
+        assert head.startswith("FORCE*")
+        assert int(head[8:24]) == 7
+        assert int(head[24:40]) == modal.grids[i]
         assert parse_real(head[56:72].strip()) == pytest.approx(p, rel=1e-13)  # 16 columns
-        assert tail.startswith("*" + head[73:].strip()) and parse_real(tail[40:56].strip()) == 1.0
+        assert tail.startswith("*" + head[73:].strip())
+        assert parse_real(tail[40:56].strip()) == 1.0
     case = InertialCase("F1", 0.5, acc, P)
     write_load_cases(tmp_path / "loads.bdf", modal, {"F1": case})
     assert "FORCE*" in (tmp_path / "loads.bdf").read_text()

@@ -40,7 +40,8 @@ def test_the_stated_stability_bound_is_the_edge_of_the_pece_region():
         unit = complex(-xi, math.sqrt(1 - xi**2))
         assert all(pece_amplification(w * unit) <= 1 + 1e-12 for w in np.linspace(1e-3, PECE_STABILITY_LIMIT, 400))
     assert pece_amplification(0.92 * complex(-0.1, math.sqrt(0.99))) > 1.0
-    assert pece_amplification(0.95j) > 1.005 and pece_amplification(1.0j) > 1.1
+    assert pece_amplification(0.95j) > 1.005
+    assert pece_amplification(1.0j) > 1.1
     assert 1.0 < pece_amplification(0.1j) < 1 + 1e-6
     for z in (0.3j, 0.8 * complex(-0.02, 0.9998), -1.0):  # the code's polynomial is the same one
         assert pece_root_modulus(z) == pytest.approx(pece_amplification(z), rel=1e-12)
@@ -189,7 +190,8 @@ def test_max_node_acceleration_is_the_max_over_the_history():
     a = res.history.eta_ddot @ system.node_matrix.T
     i = np.unravel_index(np.argmax(np.abs(a)), a.shape)
     assert res.node_max["value"] == pytest.approx(abs(a[i]), rel=1e-12)
-    assert res.node_max["node"] == i[1] and res.node_max["time"] == pytest.approx(res.history.t[i[0]], rel=1e-12)
+    assert res.node_max["node"] == i[1]
+    assert res.node_max["time"] == pytest.approx(res.history.t[i[0]], rel=1e-12)
     assert res.node_max["in_g"] == pytest.approx(abs(a[i]) / system.units.gravity, rel=1e-12)
 
 
@@ -215,7 +217,8 @@ def test_peaks_and_counts_agree_with_the_history():
     h = res.history
     for s, name in enumerate(res.peaks):
         i = int(np.argmax(np.abs(h.total[:, s])))
-        assert res.peaks[name].force == abs(h.total[i, s]) and res.peaks[name].time == h.t[i]
+        assert res.peaks[name].force == abs(h.total[i, s])
+        assert res.peaks[name].time == h.t[i]
         assert np.array_equal(res.peaks[name].accelerations, h.eta_ddot[i])
         st = h.state[:, s]
         onsets = int(np.sum((st[1:] != st[:-1]) & (st[1:] != 0)))
@@ -262,10 +265,15 @@ def test_per_thread_work_arrays_share_no_cache_line():
     assert private_zeros((0, 3)).shape == (0, 3)
     for shape, dtype in (((8,), float), ((4,), np.int64), ((4, 6, 16), float), ((3,), np.uint8)):
         a = private_zeros(shape, dtype)
-        assert a.shape == shape and a.dtype == np.dtype(dtype) and a.flags.c_contiguous and not a.any()
+        assert a.shape == shape
+        assert a.dtype == np.dtype(dtype)
+        assert a.flags.c_contiguous
+        assert not a.any()
         raw = a.base
         while raw.base is not None:
             raw = raw.base
         before = a.ctypes.data - raw.ctypes.data
         after = raw.ctypes.data + raw.nbytes - (a.ctypes.data + a.nbytes)
-        assert a.ctypes.data % PAD_BYTES == 0 and before >= PAD_BYTES and after >= PAD_BYTES
+        assert a.ctypes.data % PAD_BYTES == 0
+        assert before >= PAD_BYTES
+        assert after >= PAD_BYTES

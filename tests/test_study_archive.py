@@ -35,10 +35,12 @@ def submit_small(archive, tmp_path, **kw):
 def test_the_same_spec_is_one_study_and_models_are_stored_by_content(archive, tmp_path):
     first, plan1 = submit_small(archive, tmp_path)
     again, plan2 = submit_small(archive, tmp_path)
-    assert first.id == again.id and plan1.entropy == plan2.entropy
+    assert first.id == again.id
+    assert plan1.entropy == plan2.entropy
     assert len(archive.list_models().items) == 1
     ride = json.loads(archive.study_runs(first.id)[0].run.inputs["ride"])
-    assert ride["model"].startswith("archive:") and len(ride["model"]) == len("archive:") + 64
+    assert ride["model"].startswith("archive:")
+    assert len(ride["model"]) == len("archive:") + 64
 
 
 def test_an_interrupted_study_resumes_to_the_same_numbers(archive, tmp_path):
@@ -72,7 +74,8 @@ def test_a_run_that_cannot_run_is_failed_with_the_reason(archive, tmp_path):
     study, _ = submit(archive, StudySpec.model_validate(doc), yaml.safe_dump(doc), base_dir=tmp_path)
     work(archive, study_id=study.id)
     failed = archive.study_runs(study.id, status=RunStatus.FAILED)
-    assert failed and "grid 99999" in failed[0].run.error["message"]
+    assert failed
+    assert "grid 99999" in failed[0].run.error["message"]
 
 
 def test_reduce_writes_a_per_realization_parquet_table(archive, tmp_path):
@@ -121,5 +124,6 @@ def test_cli_study_json_and_thesis_tables(tmp_path):
     ):
         assert heading in text.stdout
     out = json.loads(subprocess.run([*cmd, "--json"], capture_output=True, text=True).stdout)
-    assert len(out["cases"]) == 4 and out["cases"][0]["realizations"] == 1
+    assert len(out["cases"]) == 4
+    assert out["cases"][0]["realizations"] == 1
     assert set(out["cases"][0]["table3"]) == {"F1", "F2", "A1", "A2"}

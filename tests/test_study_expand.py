@@ -81,4 +81,5 @@ def test_a_grid_of_a_hundred_cases_validates_each_distinct_case_once():
         Axis("v", ("velocity",), tuple(1e4 + i for i in range(10))),
     ]
     cases = expand(BASE, axes, [], lambda d: calls.append(Ride.model_validate(d)))
-    assert len(cases) == 100 and len(calls) == 100 + 20
+    assert len(cases) == 100
+    assert len(calls) == 100 + 20

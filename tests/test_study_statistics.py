@@ -25,7 +25,8 @@ EULER_GAMMA = 0.5772156649015329
 def test_four_values_by_hand():
     s = ensemble_statistics([3.0, 1.0, 4.0, 2.0])
     assert (s.n, s.n_excluded) == (4, 0)
-    assert s.mean == 2.5 and (s.min, s.max) == (1.0, 4.0)
+    assert s.mean == 2.5
+    assert (s.min, s.max) == (1.0, 4.0)
     # s² = ((1.5)² + (0.5)² + (0.5)² + (1.5)²)/3 = 5/3
     assert s.std == pytest.approx(math.sqrt(5 / 3), rel=1e-15)
     assert s.se_mean == pytest.approx(math.sqrt(5 / 3) / 2, rel=1e-15)
@@ -227,24 +228,32 @@ def test_weibull_plotting_position_is_the_expected_probability_of_each_order_sta
 def test_no_values():
     for values in ([], [np.nan, np.nan]):
         s = ensemble_statistics(values)
-        assert s.n == 0 and s.n_excluded == len(values)
+        assert s.n == 0
+        assert s.n_excluded == len(values)
         for name in ("mean", "std", "min", "max", "p50", "p99", "se_mean", "se_p99"):
             assert math.isnan(getattr(s, name))
-        assert s.exceedance_values.size == 0 and s.exceedance_probabilities.size == 0
-        assert math.isnan(s.gumbel.location) and all(math.isnan(x) for x in s.gumbel.return_levels)
+        assert s.exceedance_values.size == 0
+        assert s.exceedance_probabilities.size == 0
+        assert math.isnan(s.gumbel.location)
+        assert all(math.isnan(x) for x in s.gumbel.return_levels)
 
 
 def test_one_value():
     s = ensemble_statistics([7.5])
     assert (s.n, s.mean, s.min, s.max, s.p50, s.p99) == (1, 7.5, 7.5, 7.5, 7.5, 7.5)
-    assert math.isnan(s.std) and math.isnan(s.se_mean) and math.isnan(s.se_p99)
+    assert math.isnan(s.std)
+    assert math.isnan(s.se_mean)
+    assert math.isnan(s.se_p99)
     assert math.isnan(s.gumbel.scale)
     assert s.exceedance_probabilities.tolist() == [0.5]
 
 
 def test_constant_sample():
     s = ensemble_statistics([0.1] * 7)
-    assert s.mean == 0.1 and s.std == 0.0 and s.se_mean == 0.0 and s.se_p99 == 0.0
+    assert s.mean == 0.1
+    assert s.std == 0.0
+    assert s.se_mean == 0.0
+    assert s.se_p99 == 0.0
     assert s.p50 == s.p99 == s.min == s.max == 0.1
     assert (s.gumbel.location, s.gumbel.scale) == (0.1, 0.0)
     assert s.gumbel.return_levels == (0.1, 0.1, 0.1)
@@ -274,7 +283,8 @@ def test_results_are_immutable_and_json_safe():
         s.exceedance_values[0] = 0.0
     d = s.as_dict()
     json.dumps(d, allow_nan=False)  # NaN is written as None
-    assert d["std"] is None and d["mean"] == 1.0
+    assert d["std"] is None
+    assert d["mean"] == 1.0
     assert set(d["gumbel"]["return_levels"]) == {"10", "100", "1000"}
 
 

@@ -36,15 +36,20 @@ def test_models_studies_jobs_and_results_through_the_api(api):
     client, key, _, data_dir = api
     backend = ApiBackend("http://testserver", api_key=key, client=client)
     entry = backend.add_model("mx_forebody_a.bdf", DECK.read_bytes())
-    assert entry.key.startswith("archive:") and "mx_forebody_a.bdf" in entry.title
+    assert entry.key.startswith("archive:")
+    assert "mx_forebody_a.bdf" in entry.title
     assert len(backend.load_model(entry.key).grids) == 53
     job = backend.submit_study(small_form_spec(), entry.key)
-    assert job.status == "queued" and job.total == 6 and job.done == 0
+    assert job.status == "queued"
+    assert job.total == 6
+    assert job.done == 0
     archive = client.app.state.archive
     work(archive, study_id=job.study_id)
     reduce(archive, job.study_id)
     job = backend.job(job.id)
-    assert job.status == "succeeded" and job.done == job.total == 6 and job.percent == 100.0
+    assert job.status == "succeeded"
+    assert job.done == job.total == 6
+    assert job.percent == 100.0
     # The model list now knows the slippers the study rode it on.
     assert next(m for m in backend.list_models() if m.key == entry.key).slipper_grids == SLIPPERS
     assert [s.id for s in backend.list_studies()] == [job.study_id]
@@ -54,10 +59,13 @@ def test_models_studies_jobs_and_results_through_the_api(api):
         direct = local.study_data(job.study_id)
     finally:
         local.close()
-    assert over_http.slippers == direct.slippers and over_http.dof_names == direct.dof_names
-    assert over_http.units == "in-lbf-s" and over_http.entropy == 11
+    assert over_http.slippers == direct.slippers
+    assert over_http.dof_names == direct.dof_names
+    assert over_http.units == "in-lbf-s"
+    assert over_http.entropy == 11
     for a, b in zip(over_http.cases, direct.cases, strict=True):
-        assert a.parameters == b.parameters and a.realizations == b.realizations == 3
+        assert a.parameters == b.parameters
+        assert a.realizations == b.realizations == 3
         for name in ("peak_force", "peak_time", "strain_energy", "peak_accelerations", "impacts", "status"):
             assert np.array_equal(a.arrays[name], b.arrays[name].astype(a.arrays[name].dtype)), name
     # A realization ridden again from the run's inputs and the model's document, both from the API.
@@ -73,11 +81,13 @@ def test_refusals_are_shown_as_the_api_words_them(api):
     with pytest.raises(BackendError) as bad:
         backend.submit_study(small_form_spec(stiffness=[-1.0]), entry.key)
     text = str(bad.value)
-    assert text.startswith("Invalid study spec (422): ") and "base.slippers.stiffness" in text
+    assert text.startswith("Invalid study spec (422): ")
+    assert "base.slippers.stiffness" in text
     anonymous = ApiBackend("http://testserver", api_key="", client=client)
     with pytest.raises(BackendError) as unauthorized:
         anonymous.submit_study(small_form_spec(), entry.key)
-    assert "(401)" in str(unauthorized.value) and "SLEDYNE_API_KEY" in str(unauthorized.value)
+    assert "(401)" in str(unauthorized.value)
+    assert "SLEDYNE_API_KEY" in str(unauthorized.value)
     reader = ApiBackend("http://testserver", api_key=read_key, client=client)
     with pytest.raises(BackendError) as forbidden:
         reader.submit_study(small_form_spec(), entry.key)
@@ -107,5 +117,6 @@ def test_a_study_run_by_the_cli_gives_its_model_slippers_over_http(api):
     study, _ = submit(client.app.state.archive, StudySpec.model_validate(doc), text, base_dir=DECK.parent)
     backend = ApiBackend("http://testserver", api_key=key, client=client)
     (entry,) = [m for m in backend.list_models() if "mx_forebody_a.bdf" in m.title]
-    assert entry.key.startswith("archive:") and entry.slipper_grids == SLIPPER_GRIDS
+    assert entry.key.startswith("archive:")
+    assert entry.slipper_grids == SLIPPER_GRIDS
     assert [s.id for s in backend.list_studies()] == [study.id]

@@ -64,8 +64,10 @@ def test_selecting_mode_1_animates_it(page):
     seen = headless.sample_frames(page, "/modes/shape/", 3.0)
     # The server steps 20 frames a second; software WebGL on a busy CI machine shows fewer, but the
     # shape must visibly move: several different frames, always exactly one of them on screen.
-    assert seen["changes"] >= 4 and len(set(seen["frames"])) >= 3, seen
-    assert all(f and f.startswith("/modes/shape/f") for f in seen["frames"])
+    assert seen["changes"] >= 4, seen
+    assert len(set(seen["frames"])) >= 3, seen
+    assert all(seen["frames"]), seen
+    assert all(f.startswith("/modes/shape/f") for f in seen["frames"]), seen
 
 
 def test_the_ride_chart_has_the_rides_data(page):
@@ -78,7 +80,9 @@ def test_the_ride_chart_has_the_rides_data(page):
             finite: Array.from(chart.data[1]).filter(Number.isFinite).length }))"""
     )
     forces = next(c for c in charts if c["title"].startswith("Slipper forces"))
-    assert forces["series"] == 5 and forces["samples"] > 100 and forces["finite"] == forces["samples"]
+    assert forces["series"] == 5
+    assert forces["samples"] > 100
+    assert forces["finite"] == forces["samples"]
 
 
 def test_a_small_study_submitted_from_the_form_succeeds(page):
@@ -89,7 +93,8 @@ def test_a_small_study_submitted_from_the_form_succeeds(page):
     headless.press(page, "Submit study")
     status = page.get_by_text(re.compile(r"Job local-\d+ \(study \d+\): (succeeded|failed)")).filter(visible=True)
     status.first.wait_for(timeout=120_000)
-    assert "succeeded" in status.first.inner_text() and "2 of 2 rides done" in status.first.inner_text()
+    assert "succeeded" in status.first.inner_text()
+    assert "2 of 2 rides done" in status.first.inner_text()
 
 
 def _options(page, label: str) -> list[str]:

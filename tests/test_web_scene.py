@@ -61,9 +61,11 @@ def test_geometry_draws_every_element_of_the_bundled_sled():
     assert len(rails) == 2
     for label, ends in rails.items():
         riders = [s for s in g.slippers if s.name in label]
-        assert len(riders) == 2 and all(abs(ends[0, 1] - s.position[1]) < 1e-9 for s in riders)
+        assert len(riders) == 2
+        assert all(abs(ends[0, 1] - s.position[1]) < 1e-9 for s in riders)
         assert ends[0, 2] < min(s.position[2] for s in riders)  # under the slippers
-        assert ends[0, 0] < g.xyz[:, 0].min() and ends[1, 0] > g.xyz[:, 0].max()
+        assert ends[0, 0] < g.xyz[:, 0].min()
+        assert ends[1, 0] > g.xyz[:, 0].max()
 
 
 def test_element_volumes_are_area_times_thickness_and_area_times_length():
@@ -99,7 +101,8 @@ def test_mass_properties_match_the_lumped_masses_and_a_point_mass():
 
 def test_model_panel_draws_the_sled_its_slippers_and_rails(session):
     panel = session.panels["Model"]
-    assert panel.loaded is not None and panel.loaded.slipper_grids == SLIPPERS
+    assert panel.loaded is not None
+    assert panel.loaded.slipper_grids == SLIPPERS
     g = panel.loaded.geometry
     for p in g.panels:
         mesh = handle(session, f"/model/structure/property_{p.property_id}")
@@ -112,7 +115,9 @@ def test_model_panel_draws_the_sled_its_slippers_and_rails(session):
     handle(session, "/supports/rail_0")
     handle(session, "/supports/rail_1")
     summary = panel.summary.content
-    assert "in-lbf-s" in summary and "I_yy (pitch)" in summary and "53 grids" in summary
+    assert "in-lbf-s" in summary
+    assert "I_yy (pitch)" in summary
+    assert "53 grids" in summary
     mp = mass_properties(assemble(panel.loaded.model))
     assert f"{mp.mass:.5g}" in summary
 
@@ -124,7 +129,8 @@ def test_grid_labels_on_request_and_layers(session):
     panel.show_grid_labels.value = False
     assert session.scene.get_handle_by_name("/model/grid_labels") is None
     session.show_layer("Model")
-    assert handle(session, "/model").visible and not handle(session, "/modes").visible
+    assert handle(session, "/model").visible
+    assert not handle(session, "/modes").visible
     assert session.layer.value == "Model"
 
 
@@ -134,7 +140,8 @@ def test_modes_panel_lists_the_modes_the_ride_uses(session):
     assert modes.n_modes == 10
     # examples/mx_forebody_a.md: 103.5 Hz first, modes 1, 2, 6 vertical bending, 4, 5 in-plane.
     assert modes.frequencies_hz[0] == pytest.approx(103.5, abs=0.1)
-    assert modes.kinds[0] == "vertical bending" and modes.kinds[3] == modes.kinds[4] == "lateral (in-plane)"
+    assert modes.kinds[0] == "vertical bending"
+    assert modes.kinds[3] == modes.kinds[4] == "lateral (in-plane)"
     assert "restrained in translation at the slippers" in panel.status.content
     assert panel.choice.options[0].startswith("1: 103.5 Hz, vertical bending")
     assert "| ▶ 1 | 103.50 | vertical bending |" in panel.table.content
@@ -144,9 +151,11 @@ def test_selecting_a_mode_builds_its_frames_and_the_player_toggles_them(session)
     panel = session.panels["Modes"]
     panel.choices.refill(panel.choice, panel.choice.options, keep=panel.choice.options[1])
     panel._select(user=True)
-    assert session.layer_name == "Mode shape" and handle(session, "/modes").visible
+    assert session.layer_name == "Mode shape"
+    assert handle(session, "/modes").visible
     levels, sequence = phase_levels()
-    assert len(levels) == 13 and len(sequence) == 24  # sin(2πk/24) takes 13 values
+    assert len(levels) == 13
+    assert len(sequence) == 24  # sin(2πk/24) takes 13 values
     g = session.panels["Model"].loaded.geometry
     amplitude = panel.amplitude.value / 100 * g.size
     phi = panel.modes.translations[1]
@@ -161,12 +170,14 @@ def test_selecting_a_mode_builds_its_frames_and_the_player_toggles_them(session)
     while time.monotonic() < deadline and len(seen) < 5:
         seen.add(tuple(i for i, f in enumerate(frames) if f.visible))
         time.sleep(0.02)
-    assert len(seen) >= 5 and all(len(v) == 1 for v in seen)  # always exactly one frame on screen
+    assert len(seen) >= 5
+    assert all(len(v) == 1 for v in seen)  # always exactly one frame on screen
     assert np.isclose(np.linalg.norm(amplitude * phi, axis=1).max(), amplitude)
     panel._toggle_play()  # pause
     shown = [i for i, f in enumerate(frames) if f.visible]
     time.sleep(0.3)
-    assert [i for i, f in enumerate(frames) if f.visible] == shown and panel.play.label == "Play"
+    assert [i for i, f in enumerate(frames) if f.visible] == shown
+    assert panel.play.label == "Play"
     panel._toggle_play()
     session.show_layer("Model")
     assert not panel.player.playing  # off the mode layer the animation stops
@@ -179,13 +190,16 @@ def test_ride_panel_re_rides_the_archived_realization(session, archive_dir):
     panel.choices.refill(study, study.options, keep=next(o for o in study.options if o.startswith(f"{ids['thesis']}:")))
     panel.studies.pick()
     rp = panel.replay
-    assert rp is not None and rp.inputs.study_id == ids["thesis"]
+    assert rp is not None
+    assert rp.inputs.study_id == ids["thesis"]
     assert "Peaks match the archive." in panel.status.content
     case = panel.data.cases[rp.inputs.case]
     for s, name in enumerate(panel.data.slippers):
         assert rp.result.peaks[name].force == case.arrays["peak_force"][0, s]  # bit for bit
     chart = panel.forces.handle
-    assert len(chart.data) == 5 and len(chart.data[0]) == len(rp.history) and chart.title.startswith("Slipper forces")
+    assert len(chart.data) == 5
+    assert len(chart.data[0]) == len(rp.history)
+    assert chart.title.startswith("Slipper forces")
     # Peak markers: each slipper's series draws one point, at its peak sample.
     for series, name in zip(chart.series[1:], ["F1", "F2", "A1", "A2"], strict=True):
         (i,) = series["points"]["filter"]
@@ -208,7 +222,8 @@ def test_ride_histories_download_as_csv_with_units(session):
     panel._export()
     content = next(v for k, v in session.downloads.items() if k.endswith("history.csv"))
     rows = list(csv.reader(io.StringIO(content.decode())))
-    assert rows[0][0] == "t [s]" and any(h.startswith("F1_force [lbf]") for h in rows[0])
+    assert rows[0][0] == "t [s]"
+    assert any(h.startswith("F1_force [lbf]") for h in rows[0])
     assert len(rows) == len(panel.replay.history) + 1
 
 
@@ -224,7 +239,8 @@ def test_deformation_panel_strain_energy_is_table_3(session):
     panel.choices.refill(panel.case, panel.case.options, keep=next(o for o in panel.case.options if "A1" in o))
     panel._draw(user=True)
     assert session.layer_name == "Deformed shape"
-    assert f"{panel.cases['A1'].strain_energy:.6g}" in panel.energy.content and "Table 3" in panel.energy.content
+    assert f"{panel.cases['A1'].strain_energy:.6g}" in panel.energy.content
+    assert "Table 3" in panel.energy.content
     handle(session, "/deformation/shape/panels")
     handle(session, "/deformation/undeformed")
     assert "strain-energy density" in panel.legend.content
@@ -239,7 +255,8 @@ def test_study_panel_tables_sweep_and_distribution(session, archive_dir):
     )
     panel.studies.pick()
     data = panel.data
-    assert data.axis_names == ["k"] and all(c.realizations == 6 for c in data.cases)
+    assert data.axis_names == ["k"]
+    assert all(c.realizations == 6 for c in data.cases)
     assert "STRAIN ENERGY" in panel.tables.content  # the CLI's distribution tables
     panel.choices.refill(panel.quantity, panel.quantity.options, keep="strain energy (Table 3)")
     panel._draw_table()
@@ -250,16 +267,19 @@ def test_study_panel_tables_sweep_and_distribution(session, archive_dir):
     e = np.sort(data.cases[0].arrays["strain_energy"][:, data.slippers.index("F1")])
     f1 = next(i for i, s in enumerate(sweep.series) if s["label"] == "F1 (median)")
     assert sweep.data[f1][0] == pytest.approx(np.median(e))
-    assert sweep.bands and len(sweep.bands) == 4  # one p10–p90 band per slipper
+    assert sweep.bands
+    assert len(sweep.bands) == 4  # one p10–p90 band per slipper
     hist = panel.histogram.handle
-    assert np.all(np.diff(hist.data[0]) > 0) and sum(hist.data[1][1::2]) == 6  # staircase over 6 rides
+    assert np.all(np.diff(hist.data[0]) > 0)
+    assert sum(hist.data[1][1::2]) == 6  # staircase over 6 rides
     exceed = panel.exceedance.handle
     assert exceed.scales["x"]["distr"] == 3  # log return period
     assert np.allclose(exceed.data[0], 7 / (7 - np.arange(1, 7)))  # T = (n+1)/(n+1−i), n = 6
     assert "mean (p99)" in panel.table.content
     panel._export()
     rows = list(csv.reader(io.StringIO(session.downloads[f"study{data.id}-results.csv"].decode())))
-    assert len(rows) == 1 + 12 and "F1 strain energy (Table 3) [in·lbf]" in rows[0]
+    assert len(rows) == 1 + 12
+    assert "F1 strain energy (Table 3) [in·lbf]" in rows[0]
 
 
 def test_new_study_form_submits_and_follows_the_job(session):
@@ -272,7 +292,8 @@ def test_new_study_form_submits_and_follows_the_job(session):
     assert spec["grid"] == [{"name": "k", "path": "slippers.stiffness", "values": [480000.0, 960000.0]}]
     assert spec["base"]["profile"] == {"kind": "montecarlo", "correlation": "slipper", "vmax": 0.1}
     panel._submit()
-    assert panel.submit.disabled and panel.progress.visible
+    assert panel.submit.disabled
+    assert panel.progress.visible
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and "succeeded" not in panel.status.content:
         time.sleep(0.2)

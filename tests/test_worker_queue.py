@@ -122,7 +122,8 @@ def test_thesis_study_over_http_equals_the_cli(stack, tmp_path):
         jobs = list(pool.map(stack.submit, [doc, doc]))
     assert jobs[0]["id"] == jobs[1]["id"]
     job = stack.finished_job(jobs[0]["id"])
-    assert job["status"] == "succeeded" and job["progress"]["done"] == job["progress"]["total"] == 6
+    assert job["status"] == "succeeded"
+    assert job["progress"]["done"] == job["progress"]["total"] == 6
     tables = stack.http.get(job["links"]["tables"].removeprefix("/api/v1")).json()
 
     spec = tmp_path / "thesis.yaml"
@@ -165,7 +166,8 @@ def test_a_worker_killed_mid_study_loses_nothing(stack, tmp_path):
 
     with archive_of(stack.data) as archive:
         members = archive.study_runs(job["id"])
-        assert len(members) == 4 and all(m.run.status == RunStatus.SUCCEEDED for m in members)
+        assert len(members) == 4
+        assert all(m.run.status == RunStatus.SUCCEEDED for m in members)
         assert sorted(m.run.attempt for m in members) == [1, 1, 1, 2]  # the lost run, redone once
         redone = next(m.run for m in members if m.run.attempt == 2)
         assert redone.provenance["attempt"] == 2
@@ -198,7 +200,8 @@ def test_a_study_survives_a_redis_restart(stack):
     assert stack.http.get("/health").json()["broker"] is False
     stack.redis.start()  # empty: nothing survived the restart
     job = stack.finished_job(job["id"])
-    assert job["status"] == "succeeded" and job["progress"]["done"] == 8
+    assert job["status"] == "succeeded"
+    assert job["progress"]["done"] == 8
     assert "recovery" in stack.processes.log("survivor")  # the recovery pass re-dispatched the study
     # The same worker, reconnected, takes new work.
     again = stack.submit(http_study(ref, realizations=3))
