@@ -102,7 +102,6 @@ def test_rigid_sled_frequencies_match_the_rigid_body_problem(layout):
 def test_symmetric_sled_modes_are_the_closed_forms_and_named_so():
     """Fore-aft symmetric: bounce ω² = Σk_v/m, pitch Σk_v x²/I_yy, yaw Σk_l x²/I_zz about the cg;
     sway and roll stay coupled through the slippers' depth below the cg (a 2×2 problem)."""
-    points = _points(SYMMETRIC)
     m = BODY_MASS + 4 * SLIPPER_MASS
     cg_z = -4 * SLIPPER_MASS * DEPTH / m
     h = DEPTH + cg_z  # slipper plane below the cg
@@ -111,7 +110,6 @@ def test_symmetric_sled_modes_are_the_closed_forms_and_named_so():
     I_yy = BODY_INERTIA[1] + BODY_MASS * cg_z**2 + 4 * SLIPPER_MASS * (x**2 + h**2)
     I_zz = BODY_INERTIA[2] + 4 * SLIPPER_MASS * (x**2 + HALF_GAUGE**2)
     kv, kl = 4 * SYMMETRIC["k_v"][0], 4 * SYMMETRIC["k_l"][0]
-    assert len(points) == 4
     hz = lambda k, inertia: np.sqrt(k / inertia) / (2 * np.pi)  # noqa: E731
     frequencies, lin = rigid_limit(SYMMETRIC)
     by_kind = {mode.kind: f for mode, f in zip(lin.modes[:5], frequencies, strict=False)}

@@ -16,7 +16,7 @@ with S = M_bb − M_bq M_qb: O(n_b·k) a lane, not O(n²).
 Contacts (``contacts`` rows, ``C_*`` columns): the η index of the slipper translation, of its roll
 (the same index with lever 0 for a point slipper), the lever across the railhead, k, c, ε/2, 1/k,
 the profile track it reads and its downtrack offset from the aft-most slipper.
-``rails`` rows per contact: the planar kernel's per-slipper segment rows (``fill_segment_rails``).
+``rails`` rows per contact: the planar kernel's per-slipper segment rows (``planar.fill_segment_rails``).
 ``ws`` rows per contact: spring, damper, total, state, rail value (``W_*``, the planar kernel's
 slipper rows, so its recorder ``solver.ride.kernel.record`` serves both).
 """
@@ -28,22 +28,9 @@ import math
 import numpy as np
 from numba import njit
 
+from solver.ride import kernel as planar  # its rail-segment and contact-value rows serve the 3-D contacts
 from solver.ride.contact import natural_slipper_force
 from solver.ride.fma import fma
-from solver.ride.kernel import (
-    R_DY,
-    R_SLOPE,
-    R_Y0,
-    RAIL_ROWS,
-    STATION_SNAP,
-    W_DAMPER,
-    W_RAIL,
-    W_SPRING,
-    W_STATE,
-    W_TOTAL,
-    WS_ROWS,
-    fill_segment_rails,
-)
 
 C_DOF, C_ROLL, C_LEVER, C_K, C_C, C_GAP, C_INVK, C_TRACK, C_OFFSET = range(9)
 CONTACT_COLUMNS = 9
@@ -61,7 +48,7 @@ def contact_segments(X, contacts, inv_spacing, n_stations, segment, fraction):
     for c in range(contacts.shape[0]):
         pos = (X + contacts[c, C_OFFSET]) * inv_spacing
         i = math.floor(pos)
-        if pos - i > 1.0 - STATION_SNAP:
+        if pos - i > 1.0 - planar.STATION_SNAP:
             i += 1
         i = min(max(i, 0), n_stations - 2)
         segment[c] = i
@@ -74,7 +61,7 @@ def fill_moved_rails(prof, contacts, segment, inv_spacing, last, rails, tag):
     for c in range(contacts.shape[0]):
         if segment[c] != last[c]:
             last[c] = segment[c]
-            fill_segment_rails(prof, int(contacts[c, C_TRACK]), segment[c], c, inv_spacing, rails, tag)
+            planar.fill_segment_rails(prof, int(contacts[c, C_TRACK]), segment[c], c, inv_spacing, rails, tag)
 
 
 @_inline
@@ -96,19 +83,23 @@ def _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full):
         dof, roll, lever = int(contacts[c, C_DOF]), int(contacts[c, C_ROLL]), contacts[c, C_LEVER]
         k, damping, gap, frac = contacts[c, C_K], contacts[c, C_C], contacts[c, C_GAP], fraction[c]
         for b in range(VL):
-            rail = fma(rails[(RAIL_ROWS * c + R_DY) * VL + b], frac, rails[(RAIL_ROWS * c + R_Y0) * VL + b])
-            slope = v * rails[(RAIL_ROWS * c + R_SLOPE) * VL + b]
+            rail = fma(
+                rails[(planar.RAIL_ROWS * c + planar.R_DY) * VL + b],
+                frac,
+                rails[(planar.RAIL_ROWS * c + planar.R_Y0) * VL + b],
+            )
+            slope = v * rails[(planar.RAIL_ROWS * c + planar.R_SLOPE) * VL + b]
             r = fma(lever, y[roll * VL + b], y[dof * VL + b]) - rail
             rate = fma(lever, y[(n + roll) * VL + b], y[(n + dof) * VL + b]) - slope
             sp, dm, tot, st = natural_slipper_force(r, rate, k, damping, gap)
             acc[dof * VL + b] += tot
             acc[roll * VL + b] = fma(lever, tot, acc[roll * VL + b])
             if full:
-                ws[(WS_ROWS * c + W_SPRING) * VL + b] = sp
-                ws[(WS_ROWS * c + W_DAMPER) * VL + b] = dm
-                ws[(WS_ROWS * c + W_TOTAL) * VL + b] = tot
-                ws[(WS_ROWS * c + W_STATE) * VL + b] = st
-                ws[(WS_ROWS * c + W_RAIL) * VL + b] = rail
+                ws[(planar.WS_ROWS * c + planar.W_SPRING) * VL + b] = sp
+                ws[(planar.WS_ROWS * c + planar.W_DAMPER) * VL + b] = dm
+                ws[(planar.WS_ROWS * c + planar.W_TOTAL) * VL + b] = tot
+                ws[(planar.WS_ROWS * c + planar.W_STATE) * VL + b] = st
+                ws[(planar.WS_ROWS * c + planar.W_RAIL) * VL + b] = rail
 
 
 @_inline
@@ -168,7 +159,7 @@ def observe(t, h, y, f, ws, tag, contacts, slipper_of, lateral, bound, obs, per_
             total += abs(f[(n + i) * VL + b])
         worst, where = 0.0, 0
         for c in range(C):
-            d = abs(ws[(WS_ROWS * c + W_SPRING) * VL + b]) * contacts[c, C_INVK]
+            d = abs(ws[(planar.WS_ROWS * c + planar.W_SPRING) * VL + b]) * contacts[c, C_INVK]
             if d > worst:
                 worst, where = d, c
         if not total < np.inf or not worst <= bound:
@@ -183,8 +174,8 @@ def observe(t, h, y, f, ws, tag, contacts, slipper_of, lateral, bound, obs, per_
             per_slipper[s] = 0.0
             per_slipper[S + s] = 0.0
         for c in range(C):
-            tot = ws[(WS_ROWS * c + W_TOTAL) * VL + b]
-            st = ws[(WS_ROWS * c + W_STATE) * VL + b]
+            tot = ws[(planar.WS_ROWS * c + planar.W_TOTAL) * VL + b]
+            st = ws[(planar.WS_ROWS * c + planar.W_STATE) * VL + b]
             per_slipper[lateral[c] * S + slipper_of[c]] += tot
             if h > 0.0:
                 engaged = abs(st)
