@@ -1,0 +1,158 @@
+"""The shock response spectrum of absolute acceleration, by Smallwood's ramp-invariant recursive filter.
+
+A base-excited single-degree-of-freedom oscillator of natural frequency f_n and quality factor
+Q (ζ = 1/(2Q)) responds to the base acceleration ẍ_b with the absolute acceleration ÿ; sampled
+at Δt = 1/fs and with ẍ_b taken as straight between samples, the response at the samples follows
+exactly the recursion (D. O. Smallwood, "An improved recursive formula for calculating shock
+response spectra", Shock and Vibration Bulletin 51, 1981; the coefficients of T. Irvine's and of
+pyyeti's ``srs`` codes):
+
+    ÿ_i = b₀ẍ_i + b₁ẍ_{i−1} + b₂ẍ_{i−2} − a₁ÿ_{i−1} − a₂ÿ_{i−2},
+
+with ω = 2πf_n, ω_d = ω√(1 − ζ²), E = e^{−ζωΔt}, K = ω_dΔt, C = E cos K, S = E sin K, S′ = S/K:
+b = (1 − S′, 2(S′ − C), E² − S′) and a = (1, −2C, E²). The oscillator is at rest before the
+first sample. The spectrum is the largest positive ÿ, the largest negative ÿ (as a magnitude)
+and the larger of the two (maximax), per f_n.
+
+Accuracy: the samples are exact for a piecewise-linear input, but the peak falls between samples:
+the sampled peak of a sinusoid at f_n is low by up to 1 − cos(πf_n/fs), 4.9 % at fs = 10 f_n and
+1.2 % at 20 f_n. Natural frequencies at or above fs/2 are refused; above fs/10 a note says so.
+
+Residual: by default the input is followed by zeros for at least one period of the lowest f_n
+(the input ramps to zero over the first Δt of the tail), so the free decay after the input ends
+counts: the free response's largest positive and negative values fall within one period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+
+NOTE_ABOVE = 10.0  # fs/f_n below this: the note on the between-samples peak
+REFUSE_ABOVE = 2.0  # fs/f_n at or below this: refused (the oscillator cannot be sampled)
+
+
+@dataclass(frozen=True)
+class ShockSpectrum:
+    """The SRS of one record, or of a stack (…, n_freq), with what it was computed with."""
+
+    frequency: np.ndarray  # natural frequencies f_n, Hz
+    positive: np.ndarray  # max ÿ, unit
+    negative: np.ndarray  # |min ÿ|, unit
+    q: float
+    sample_rate: float
+    residual_samples: int  # zeros appended after the input (0: primary response only)
+    unit: str = "g"
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def maximax(self) -> np.ndarray:
+        return np.maximum(self.positive, self.negative)
+
+    @property
+    def damping(self) -> float:
+        """ζ = 1/(2Q)."""
+        return 1.0 / (2.0 * self.q)
+
+    def settings_summary(self) -> dict:
+        return {
+            "method": "smallwood ramp-invariant recursive filter, absolute acceleration",
+            "q": self.q,
+            "damping": self.damping,
+            "sample_rate_hz": self.sample_rate,
+            "residual": self.residual_samples > 0,
+            "residual_s": self.residual_samples / self.sample_rate,
+            "unit": self.unit,
+        }
+
+
+def smallwood_coefficients(frequency, sample_rate: float, q: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """b and a, each (m, 3), of the absolute-acceleration recursion for each natural frequency."""
+    fn = np.asarray(frequency, dtype=float)
+    zeta = 1.0 / (2.0 * q)
+    omega = 2.0 * np.pi * fn
+    dt = 1.0 / sample_rate
+    E = np.exp(-zeta * omega * dt)
+    K = omega * math.sqrt(1.0 - zeta**2) * dt
+    C = E * np.cos(K)
+    Sp = E * np.sin(K) / K
+    b = np.stack([1.0 - Sp, 2.0 * (Sp - C), E**2 - Sp], axis=-1)
+    a = np.stack([np.ones_like(C), -2.0 * C, E**2], axis=-1)
+    return b, a
+
+
+def shock_response_spectrum(
+    values, sample_rate: float, frequency, q: float = 10.0, residual: bool = True, unit: str = "g"
+) -> ShockSpectrum:
+    """The SRS of ``values`` (n samples, or a stack (…, n)) at the natural frequencies ``frequency``."""
+    x = np.asarray(values, dtype=float)
+    fn = np.atleast_1d(np.asarray(frequency, dtype=float))
+    notes = _check(x, sample_rate, fn, q)
+    tail = math.ceil(sample_rate / fn.min()) if residual else 0
+    if tail:
+        x = np.concatenate([x, np.zeros((*x.shape[:-1], tail))], axis=-1)
+    b, a = smallwood_coefficients(fn, sample_rate, q)
+    stack = x.reshape(-1, x.shape[-1])
+    positive, negative = _peaks(stack, b, a)
+    shape = (*x.shape[:-1], fn.size)
+    return ShockSpectrum(
+        fn, positive.reshape(shape), negative.reshape(shape), float(q), float(sample_rate), tail, unit, tuple(notes)
+    )
+
+
+def _peaks(stack: np.ndarray, b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max ÿ and −min ÿ, each (h, m), of h histories at m natural frequencies.
+
+    ``lfilter`` takes one coefficient set per call, so the loop runs over natural frequencies and
+    each call filters every history. With real coefficients the real and imaginary parts of a
+    complex input never mix, so two histories ride one complex call: the recursion's latency,
+    not its arithmetic, bounds a real call, and the pair costs about 1.4 times one.
+    """
+    h = stack.shape[0]
+    lanes = _pairs(stack) if h > 1 else stack
+    positive = np.empty((h, b.shape[0]))
+    negative = np.empty((h, b.shape[0]))
+    for i in range(b.shape[0]):
+        y = scipy.signal.lfilter(b[i], a[i], lanes, axis=-1)
+        parts = (y.real, y.imag) if h > 1 else (y,)
+        positive[:, i] = _interleave([p.max(axis=-1) for p in parts])[:h]
+        negative[:, i] = -_interleave([p.min(axis=-1) for p in parts])[:h]
+    return positive, negative
+
+
+def _interleave(parts: list[np.ndarray]) -> np.ndarray:
+    """Lane results back in history order: lane j's real part is history 2j, its imaginary part 2j+1."""
+    return np.stack(parts, axis=-1).reshape(-1)
+
+
+def _pairs(stack: np.ndarray) -> np.ndarray:
+    """Histories 2j and 2j+1 as the real and imaginary parts of lane j (a zero history pads an odd h)."""
+    if stack.shape[0] % 2:
+        stack = np.concatenate([stack, np.zeros((1, stack.shape[1]))])
+    return stack[0::2] + 1j * stack[1::2]
+
+
+def _check(x: np.ndarray, sample_rate: float, fn: np.ndarray, q: float) -> list[str]:
+    if x.shape[-1] < 1 or not np.all(np.isfinite(x)):
+        raise ValueError("an SRS needs at least one sample, all finite")
+    if not (sample_rate > 0 and math.isfinite(sample_rate)):
+        raise ValueError(f"sample rate must be a positive number of Hz, got {sample_rate!r}")
+    if not (q > 0.5 and math.isfinite(q)):
+        raise ValueError(f"Q must be finite and above 0.5 (an underdamped oscillator, ζ < 1), got {q!r}")
+    if fn.size == 0 or not np.all((fn > 0) & np.isfinite(fn)):
+        raise ValueError("natural frequencies must be positive and finite")
+    top = float(fn.max())
+    if top * REFUSE_ABOVE >= sample_rate:
+        raise ValueError(
+            f"natural frequency {top:.6g} Hz is at or above half the sample rate ({sample_rate / 2:.6g} Hz): "
+            "the oscillator cannot be sampled"
+        )
+    if top * NOTE_ABOVE > sample_rate:
+        return [
+            f"natural frequencies above fs/10 = {sample_rate / 10:.6g} Hz (up to {top:.6g} Hz): the sampled peak "
+            f"may be low by up to {100 * (1 - math.cos(math.pi * top / sample_rate)):.1f} % (it falls between samples)"
+        ]
+    return []
