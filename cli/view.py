@@ -8,6 +8,8 @@ serving wider (``--host 0.0.0.0``) belongs behind a proxy that has it.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from cli.main import UserError
 
 DEFAULT_DATA_DIR = "./sledyne-data"
@@ -26,11 +28,30 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from web.app import serve
-
     if not 0 <= args.port <= 65535:
         raise UserError(f"--port {args.port}: not a port number")
     if args.api and not args.api.startswith(("http://", "https://")):
         raise UserError(f"--api {args.api}: give an http:// or https:// URL")
-    serve(args.host, args.port, data_dir=None if args.api else (args.data or DEFAULT_DATA_DIR), api_url=args.api)
+    data_dir = None if args.api else check_data_dir(args.data)
+    from web.app import serve
+
+    serve(args.host, args.port, data_dir=data_dir, api_url=args.api)
     return 0
+
+
+def check_data_dir(given: str | None) -> str:
+    """The archive directory to open: ``--data`` must name an existing directory (a missing one is a
+    typo far more often than a wish for a new, empty archive); without ``--data`` the default
+    ./sledyne-data is opened, and started empty when absent — said, not silently."""
+    path = Path(given or DEFAULT_DATA_DIR)
+    if path.is_dir():
+        return str(path)
+    if path.exists():
+        raise UserError(f"--data {given or path}: is a file, not an archive directory")
+    if given:
+        raise UserError(
+            f"--data {given}: no such directory (an archive is a directory that `sledyne study --out DIR` "
+            f"fills; leave --data out to open {DEFAULT_DATA_DIR})"
+        )
+    print(f"sledyne view: no archive at {path} yet: starting an empty one there", flush=True)
+    return str(path)

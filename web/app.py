@@ -9,6 +9,7 @@ button (a tunnel to viser's public relay) is off.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 import traceback
@@ -18,7 +19,7 @@ import viser
 
 # The panels are imported here, not at the first browser's connection: trimesh and the archive's
 # SQLAlchemy and Arrow take seconds to import, which the first engineer would otherwise wait for.
-from web.backend.base import Backend
+from web.backend.base import Backend, BackendError
 from web.panels.deformation import DeformationPanel
 from web.panels.model import ModelPanel
 from web.panels.modes import ModesPanel
@@ -56,6 +57,9 @@ class Viewer:
         # its modes) in the background, so the first engineer does not wait for them.
         try:
             models = backend.list_models()
+        except BackendError as exc:  # said again, on the page, to whoever connects
+            print(f"sledyne view: ⚠ {exc}", file=sys.stderr, flush=True)
+            models = []
         except Exception:  # reported again, on the panel, to whoever connects
             traceback.print_exc()
             models = []

@@ -46,8 +46,11 @@ class LocalBackend:
         from archive.settings import ArchiveSettings
         from archive.store import Archive
 
-        self.data_dir.mkdir(parents=True, exist_ok=True)
-        return Archive.open(ArchiveSettings(data_dir=self.data_dir))
+        try:
+            self.data_dir.mkdir(parents=True, exist_ok=True)
+            return Archive.open(ArchiveSettings(data_dir=self.data_dir))
+        except Exception as exc:  # a file, a corrupt database, no permission: said on every panel that asks
+            raise BackendError(unreadable(self.data_dir, exc)) from None
 
     def describe(self) -> str:
         return f"archive {self.data_dir.resolve()}"
@@ -271,3 +274,13 @@ def _example_slipper_grids(folder: Path) -> dict[str, dict[str, int]]:
 
 def _validation_text(exc: ValidationError) -> str:
     return "; ".join(f"{'.'.join(str(p) for p in e['loc']) or 'spec'}: {e['msg']}" for e in exc.errors()[:5])
+
+
+def unreadable(data_dir: Path, exc: Exception) -> str:
+    """Why the archive in ``data_dir`` cannot be opened, in one line (the database driver's first)."""
+    reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    reason = reason.split(" [SQL:")[0].strip()
+    return (
+        f"cannot open the archive in {data_dir.resolve()}: {reason}. Is it a sledyne archive "
+        "(a directory made by `sledyne study --out DIR`)?"
+    )

@@ -46,6 +46,8 @@ class Picker:
             self.entries = list(self._listing())
         except BackendError as exc:
             self.panel.say(f"⚠ {exc}")
+            if not self.entries:  # not "(loading…)" for ever: say there is nothing to pick
+                self.panel.choices.refill(self.dropdown, ["(none: see the message below)"])
             return
         if not self.entries:
             self._on_empty()
