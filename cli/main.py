@@ -25,6 +25,8 @@ COMMANDS = [
     "serve",
     "worker",
     "apikey",
+    "psd",
+    "srs",
 ]
 
 
