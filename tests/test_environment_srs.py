@@ -119,7 +119,6 @@ def test_steady_sine_at_resonance_is_q_times_the_amplitude(residual):
 
 
 def test_a_stack_gives_each_history_its_own_spectrum():
-    """Two histories share one complex filter call: the packing must not mix them (odd count too)."""
     fs = 8000.0
     x = np.random.default_rng(5).standard_normal((2, 3, 500))
     fn = octave_frequencies(30.0, 700.0, 3)

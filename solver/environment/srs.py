@@ -106,33 +106,17 @@ def shock_response_spectrum(
 def _peaks(stack: np.ndarray, b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """max ÿ and −min ÿ, each (h, m), of h histories at m natural frequencies.
 
-    ``lfilter`` takes one coefficient set per call, so the loop runs over natural frequencies and
-    each call filters every history. With real coefficients the real and imaginary parts of a
-    complex input never mix, so two histories ride one complex call: the recursion's latency,
-    not its arithmetic, bounds a real call, and the pair costs about 1.4 times one.
+    ``lfilter`` takes one coefficient set per call, so the loop runs over the natural frequencies
+    and each call filters every history (the coefficients are computed for all at once). Each
+    recursion is sequential, bound by the latency of its multiply-adds (≈ 7 ns a sample here).
     """
-    h = stack.shape[0]
-    lanes = _pairs(stack) if h > 1 else stack
-    positive = np.empty((h, b.shape[0]))
-    negative = np.empty((h, b.shape[0]))
+    positive = np.empty((stack.shape[0], b.shape[0]))
+    negative = np.empty((stack.shape[0], b.shape[0]))
     for i in range(b.shape[0]):
-        y = scipy.signal.lfilter(b[i], a[i], lanes, axis=-1)
-        parts = (y.real, y.imag) if h > 1 else (y,)
-        positive[:, i] = _interleave([p.max(axis=-1) for p in parts])[:h]
-        negative[:, i] = -_interleave([p.min(axis=-1) for p in parts])[:h]
+        y = scipy.signal.lfilter(b[i], a[i], stack, axis=-1)
+        positive[:, i] = y.max(axis=-1)
+        negative[:, i] = -y.min(axis=-1)
     return positive, negative
-
-
-def _interleave(parts: list[np.ndarray]) -> np.ndarray:
-    """Lane results back in history order: lane j's real part is history 2j, its imaginary part 2j+1."""
-    return np.stack(parts, axis=-1).reshape(-1)
-
-
-def _pairs(stack: np.ndarray) -> np.ndarray:
-    """Histories 2j and 2j+1 as the real and imaginary parts of lane j (a zero history pads an odd h)."""
-    if stack.shape[0] % 2:
-        stack = np.concatenate([stack, np.zeros((1, stack.shape[1]))])
-    return stack[0::2] + 1j * stack[1::2]
 
 
 def _check(x: np.ndarray, sample_rate: float, fn: np.ndarray, q: float) -> list[str]:
