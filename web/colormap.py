@@ -5,11 +5,15 @@ fringes; the scale is Google's "Turbo" (Mikhailov 2019), evaluated from its publ
 fit, which keeps perceived lightness smooth, so equal steps in value look like equal steps. Only
 its 0.1–0.9 stretch is used: Turbo's ends are near-black violet and maroon, which on a shaded
 surface read as shadow rather than as "lowest" and "highest".
+
+``ColorBar`` is one fringe plot's scale: its HTML (beside the plot in its panel, and over the 3-D
+view) and ``stamp``, the same bar drawn into an exported PNG.
 """
 
 from __future__ import annotations
 
 import html
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,4 +60,82 @@ def legend_html(title: str, vmin: float, vmax: float, unit: str = "", *, ticks: 
 
 
 def _number(x: float) -> str:
-    return f"{x:.3g}" if x != 0 else "0"
+    text = f"{x:.3g}"
+    return "0" if float(text) == 0 else text  # no "-0"
+
+
+@dataclass(frozen=True)
+class ColorBar:
+    """A fringe plot's colour scale: what it shows, its range and unit, and a line of notes."""
+
+    title: str
+    vmin: float
+    vmax: float
+    unit: str = ""
+    note: str = ""
+    ticks: int = 5
+
+    def labels(self) -> list[str]:
+        return [_number(self.vmin + (self.vmax - self.vmin) * i / (self.ticks - 1)) for i in range(self.ticks)]
+
+    def html(self) -> str:
+        note = f'<div style="font-size:0.75em">{html.escape(self.note)}</div>' if self.note else ""
+        return legend_html(self.title, self.vmin, self.vmax, self.unit, ticks=self.ticks) + note
+
+
+def stamp(image, bar: ColorBar, *, width: int = 360):
+    """``image`` (PIL) with ``bar`` drawn in its lower left corner, on a white box: title and unit,
+    the colour ramp, its tick labels and the note — what the viewer shows over the 3-D view."""
+    from PIL import Image, ImageDraw
+
+    image = image.convert("RGB")
+    width = min(width, image.width - 20)
+    font, small = _font(13), _font(11)
+    title = _wrap(bar.title + (f" [{bar.unit}]" if bar.unit else ""), font, width - 12)
+    note_lines = _wrap(bar.note, small, width - 12) if bar.note else []
+    top = 6 + 17 * len(title)  # the ramp's top
+    height = top + 14 + 4 + 15 + 14 * len(note_lines) + 6
+    box = Image.new("RGB", (width, height), (255, 255, 255))
+    draw = ImageDraw.Draw(box)
+    draw.rectangle((0, 0, width - 1, height - 1), outline=(190, 190, 190))
+    for k, line in enumerate(title):
+        draw.text((6, 5 + 17 * k), line, fill=(20, 20, 20), font=font)
+    ramp = colors(np.linspace(0.0, 1.0, width - 12), 0.0, 1.0)
+    box.paste(Image.fromarray(np.repeat(ramp[None], 14, axis=0)), (6, top))
+    labels = bar.labels()
+    for i, text in enumerate(labels):
+        w = draw.textlength(text, font=small)
+        x = 6 + (width - 12) * i / (len(labels) - 1)
+        x = min(max(x - w / 2, 6), width - 6 - w)
+        draw.text((x, top + 17), text, fill=(20, 20, 20), font=small)
+    for k, line in enumerate(note_lines):
+        draw.text((6, top + 33 + 14 * k), line, fill=(60, 60, 60), font=small)
+    image.paste(box, (10, image.height - height - 10))
+    return image
+
+
+FONT = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"  # Debian's fonts-dejavu-core (has ³, ≥, ·)
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.truetype(FONT, size)
+    except OSError:  # no DejaVu: Pillow's own font (lacks a few signs)
+        return ImageFont.load_default(size=size)
+
+
+def _wrap(text: str, font, width: int) -> list[str]:
+    from PIL import Image, ImageDraw
+
+    draw = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    lines, line = [], ""
+    for word in text.split():
+        trial = f"{line} {word}".strip()
+        if line and draw.textlength(trial, font=font) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = trial
+    return lines + ([line] if line else [])

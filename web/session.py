@@ -8,13 +8,24 @@ here ("model", "ride", "study") and the panels that show it *subscribe* — the 
 publishes the loaded sled, the modes and deformation panels draw it.
 
 The 3-D view shows one layer at a time — the model, the animated mode, the deformed shape, or a
-3-D ride in motion — chosen in the "3-D view" dropdown or by the panel the engineer is working in; the slippers and
-rails stay in every layer.
+3-D ride in motion — chosen in the "3-D view" dropdown or by the panel the engineer is working in
+(opening the Model, Modes or Deformation tab shows its layer); the slippers, rails and the axis triad
+stay in every layer. A layer that is a fringe plot registers its colour bar (``set_colorbar``): it
+is drawn over the 3-D view while that layer shows, and into the PNG the view is saved as.
+
+viser tells the server nothing about which tab a browser shows, nor about a dropdown's option
+picked again (its client drops a pick equal to the current value). A small script in the page
+(``_HOOK_JS``, run by an ``<img onerror>`` in a GUI HTML element: viser inserts that HTML as it
+is) reports both through a hidden text input, via ``window.__viserMutable.sendMessage`` — which viser
+exposes for its end-to-end tests and debugging, not as an API: where it is missing, the script does
+nothing and the viewer works as before, with tabs that leave the 3-D view alone.
 """
 
 from __future__ import annotations
 
+import html
 import io
+import json
 import threading
 import traceback
 from collections import defaultdict
@@ -25,11 +36,49 @@ from typing import Any
 import numpy as np
 
 from solver.fe.model import StructuralModel
+from web import colormap
 from web.backend.base import Backend, ModelEntry
 from web.structure import StructureGeometry
 
 LAYERS = {"Model": "/model", "Mode shape": "/modes", "Deformed shape": "/deformation", "Ride (3-D)": "/ride"}
 PANEL_WIDTH = 560  # px: room for the six tabs in a row and a time-history chart beside the 3-D view
+# Camera directions (from the model's centre, basic axes; nose at +x, up +z) of the view buttons. "Top"
+# is tilted a hair off the vertical: looking straight down the up axis leaves the orbit undefined.
+VIEWS = {"3/4": (0.35, -1.15, 0.5), "Front": (1.0, 0.0, 0.0), "Side": (0.0, -1.0, 0.0), "Top": (0.0, -0.02, 1.0)}
+VIEW_DISTANCE = 1.3  # × the model's size
+TRIAD_COLORS = ((220, 40, 40), (40, 160, 40), (40, 80, 220))
+OVERLAY_STYLE = (
+    "position:fixed;left:16px;bottom:16px;z-index:10;width:330px;pointer-events:none;"
+    "background:rgba(255,255,255,0.88);border:1px solid #ccc;border-radius:4px;padding:4px 8px;color:#222"
+)
+# The page-side hook (see the module's docstring): reports the tab shown and a dropdown option picked
+# again, as JSON in the hidden input's value (a counter keeps each report a change).
+_HOOK_JS = """(function () {
+  var w = window, uuid = '%s';
+  if (w.__sledyneHook) { w.__sledyneHook.uuid = uuid; w.__sledyneHook.tab = null; w.__sledyneHook.report(); return; }
+  var hook = w.__sledyneHook = {uuid: uuid, n: 0, tab: null};
+  function send(kind, value) {
+    var m = w.__viserMutable;
+    if (!m || !m.sendMessage) return;
+    hook.n += 1;
+    m.sendMessage({type: 'GuiUpdateMessage', uuid: hook.uuid,
+                   updates: {value: JSON.stringify({kind: kind, value: value, n: hook.n})}});
+  }
+  hook.report = function () {
+    var el = document.querySelector('[role=tab][aria-selected=true]');
+    var label = el ? el.textContent.trim() : null;
+    if (label && label !== hook.tab) { hook.tab = label; send('tab', label); }
+  };
+  new MutationObserver(hook.report).observe(document.body, {subtree: true, attributes: true,
+                                                           attributeFilter: ['aria-selected']});
+  document.addEventListener('click', function (e) {
+    var option = e.target && e.target.closest ? e.target.closest('[role=option]') : null;
+    var input = document.activeElement;
+    if (option && input && input.id && option.textContent.trim() === String(input.value || '').trim()) {
+      send('repick', input.id);
+    }
+  }, true);
+})();"""
 
 
 @dataclass(frozen=True)
@@ -67,6 +116,12 @@ class Session:
         self.panels: dict[str, Any] = {}
         self.layer = None  # the "3-D view" dropdown
         self.layer_name = "Model"
+        self.tab = None  # the tab the browser shows, once its page has said so
+        self.colorbars: dict[str, colormap.ColorBar] = {}  # layer → the colour bar drawn while it shows
+        self.overlay = None  # the colour bar over the 3-D view (an HTML element fixed to the window)
+        self._events = None  # the hidden input the page hook reports through
+        self._repick: dict[str, list[Callable[[], None]]] = defaultdict(list)
+        self.geometry: StructureGeometry | None = None  # what the view buttons frame
 
     # ---- publish / subscribe
 
@@ -111,9 +166,14 @@ class Session:
         camera = self.target.camera
         height = max(240, min(int(camera.image_height or 720), 1440))
         width = max(320, min(int(camera.image_width or 1280), 2560))
-        image = self.target.get_render(height, width, transport_format="png", timeout=20.0)
+        image = Image.fromarray(np.asarray(self.target.get_render(height, width, transport_format="png", timeout=20.0)))
+        if image.mode == "RGBA":  # the canvas's background is transparent: white, as the page shows it
+            image = Image.alpha_composite(Image.new("RGBA", image.size, (255, 255, 255, 255)), image)
+        bar = self.colorbars.get(self.layer_name)
+        if bar is not None:
+            image = colormap.stamp(image, bar)
         buffer = io.BytesIO()
-        Image.fromarray(np.asarray(image)).save(buffer, format="PNG")
+        image.save(buffer, format="PNG")
         return buffer.getvalue()
 
     def show_layer(self, layer: str) -> None:
@@ -129,13 +189,55 @@ class Session:
         self.layer_name = layer
         if self.layer is not None and self.layer.value != layer:
             self.layer.value = layer
+        self._draw_overlay()
         if changed:
             self.publish("layer", layer)
 
-    def look_at(self, geometry: StructureGeometry) -> None:
-        """Frame the sled seen from its right side, nose to the right, a little from above."""
+    def set_colorbar(self, layer: str, bar: colormap.ColorBar | None) -> None:
+        """The colour bar of ``layer``'s fringe plot (None: it has none); drawn while it shows."""
+        if bar is None:
+            self.colorbars.pop(layer, None)
+        else:
+            self.colorbars[layer] = bar
+        if layer == self.layer_name:
+            self._draw_overlay()
+
+    def _draw_overlay(self) -> None:
+        if self.overlay is None:
+            return
+        bar = self.colorbars.get(self.layer_name)
+        content = "" if bar is None else f'<div style="{OVERLAY_STYLE}">{bar.html()}</div>'
+        if self.overlay.content != content:
+            self.overlay.content = content
+
+    def on_repick(self, dropdown, callback: Callable[[], None]) -> None:
+        """Call ``callback()`` when the engineer picks the option ``dropdown`` already shows (viser
+        sends no update for it; the page hook reports it)."""
+        uuid = getattr(getattr(dropdown, "_impl", None), "uuid", None)
+        if uuid is not None:
+            self._repick[uuid].append(callback)
+
+    def _on_page_event(self, text: str) -> None:
+        try:
+            event = json.loads(text)
+            kind, value = event["kind"], event["value"]
+        except (ValueError, KeyError, TypeError):
+            return
+        if kind == "tab" and isinstance(value, str):
+            self.tab = value
+            self.publish("tab", value)
+        elif kind == "repick":
+            for cb in list(self._repick.get(value, ())):
+                cb()
+
+    def look_at(self, geometry: StructureGeometry, view: str = "3/4") -> None:
+        """Frame the sled from a ``VIEWS`` direction: by default from its right side, nose to the
+        right, a little from above."""
+        self.geometry = geometry
+        self._draw_triad(geometry)
         c, s = geometry.center, geometry.size
-        position = c + s * np.array([0.35, -1.15, 0.5])
+        direction = np.array(VIEWS[view], dtype=float)
+        position = c + VIEW_DISTANCE * s * direction / np.linalg.norm(direction)
         camera = getattr(self.target, "camera", None)
         if camera is not None:
             # viser moves look_at along with the position: set the position first, then look_at.
@@ -145,6 +247,28 @@ class Session:
         else:
             self.target.initial_camera.position = tuple(position)
             self.target.initial_camera.look_at = tuple(c)
+
+    def _draw_triad(self, g: StructureGeometry) -> None:
+        """The basic x, y, z axes ahead of the nose, clear of the rails' labels, outside the layers
+        (always shown)."""
+        length = 0.12 * g.size
+        lo, hi = g.xyz.min(axis=0), g.xyz.max(axis=0)
+        origin = np.array([hi[0] + 0.3 * g.size, lo[1] - 0.15 * g.size, lo[2]])
+        with self.atomic():
+            self.scene.add_frame("/triad", show_axes=False, position=tuple(origin))
+            for i, name in enumerate("xyz"):
+                tip = np.zeros(3)
+                tip[i] = length
+                self.scene.add_line_segments(
+                    f"/triad/{name}", np.array([[np.zeros(3), tip]], dtype=np.float32), TRIAD_COLORS[i],
+                    thickness=3.0, thickness_units="screen",
+                )  # fmt: skip
+                self.scene.add_label(f"/triad/{name}_label", name, position=tuple(1.15 * tip), anchor="center-center")
+
+    def set_view(self, view: str) -> None:
+        """Point the camera along one of ``VIEWS`` at the loaded model."""
+        if self.geometry is not None:
+            self.look_at(self.geometry, view)
 
     # ---- building
 
@@ -157,8 +281,17 @@ class Session:
             "3-D view", tuple(LAYERS), initial_value="Model", hint="which shape the 3-D view shows"
         )
         self.layer.on_update(lambda _: self.show_layer(self.layer.value))
-        snapshot = self.gui.add_button("Save view as PNG", icon="camera", hint="the 3-D view as this browser draws it")
+        views = self.gui.add_button_group("View from", tuple(VIEWS), hint="point the camera at the model from here")
+        views.on_click(lambda event: self.set_view(event.target.value))
+        snapshot = self.gui.add_button(
+            "Save view as PNG", icon="camera", hint="the 3-D view as this browser draws it, with its colour bar"
+        )
         snapshot.on_click(lambda _: self._save_png())
+        self.overlay = self.gui.add_html("")
+        self._events = self.gui.add_text("page events", "", visible=False)
+        self._events.on_update(lambda _: self._on_page_event(self._events.value))
+        uuid = getattr(self._events._impl, "uuid", "")
+        self.gui.add_html(f'<img src="data:," alt="" style="display:none" onerror="{html.escape(_HOOK_JS % uuid)}">')
         group = self.gui.add_tab_group()
         for tab in self.tabs:
             with group.add_tab(tab.title, tab.icon):

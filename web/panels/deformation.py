@@ -10,6 +10,10 @@ strain energy stated beside it.
 A 3-D ride's load case (``formulation: complete``) is eq. (41) in every direction: −M T η̈ at
 the slipper's resultant peak, six components at every grid (``web.replay.SpatialLoadCase``); it
 deforms the sled sideways and twists it as well, and the panel states its net force by component.
+
+Line elements (rods, shear-panel outlines) are fringe-coloured ribbons, as in the Modes panel; the
+elements of the highest and lowest density are marked; the colour bar is drawn over the 3-D view
+too. Opening the tab, or picking a load case (the shown one too), shows the deformed shape.
 """
 
 from __future__ import annotations
@@ -22,11 +26,13 @@ from web.panels.base import Panel
 from web.replay import Replay
 from web.session import LoadedModel, Session
 from web.structure import StructureGeometry, build_geometry, element_volumes
-from web.surfaces import element_fringe, segment_points, unlit_glb
+from web.surfaces import element_fringe, line_colors, segment_fringe, segment_points, unlit_glb
 
 GHOST_COLOR = (175, 175, 175)
 SCALE_PERCENTILE = 95
 EDGE_COLOR = (40, 40, 40)
+MARK_COLOR = (20, 20, 20)
+RIBBON_WIDTH = 0.006  # × the model's size
 
 
 class DeformationPanel(Panel):
@@ -38,6 +44,7 @@ class DeformationPanel(Panel):
         self.geometry: StructureGeometry | None = None
         self.volumes: dict[int, float] = {}
         self._ghost_of: StructureGeometry | None = None  # the geometry the undeformed lines show
+        self.fringe: tuple[np.ndarray, np.ndarray] | None = None  # drawn triangles (T, 3, 3), their colours (T, 3)
         self.status = gui.add_markdown("Pick a ride in the **Ride** tab: its slipper peaks are the load cases.")
         self.case = gui.add_dropdown("Load case", ("(none)",), hint="the inertial loads at this slipper's peak")
         self.exaggeration = gui.add_slider(
@@ -54,6 +61,13 @@ class DeformationPanel(Panel):
         self.undeformed.on_update(lambda _: self._toggle_undeformed())
         self.export.on_click(lambda _: self._export())
         session.subscribe("ride", self._on_ride)
+        session.subscribe("tab", self._on_tab)
+        session.on_repick(self.case, lambda: self._draw(user=True))
+
+    def _on_tab(self, title: str) -> None:
+        """The engineer opened the Deformation tab: show the deformed shape, once there is one."""
+        if title == "Deformation" and self.session.scene.get_handle_by_name("/deformation/shape") is not None:
+            self.session.show_layer("Deformed shape")
 
     def _on_ride(self, rp: Replay) -> None:
         model = rp.prepared.structural_model
@@ -119,17 +133,26 @@ class DeformationPanel(Panel):
             if len(triangles):
                 ids = np.concatenate([p.element_ids for p in g.panels])
                 rgb = colormap.colors(np.array([density.get(int(e), 0.0) for e in ids]), 0.0, top)
+                self.fringe = (deformed[triangles], rgb)
                 scene.add_glb("/deformation/shape/panels", unlit_glb(element_fringe(deformed, triangles, rgb)))
                 if len(g.panel_edges) and not g.dense:
                     scene.add_line_segments(
-                        "/deformation/shape/edges", segment_points(deformed, g.panel_edges), EDGE_COLOR,
-                        thickness=0.75, thickness_units="screen",
+                        "/deformation/shape/edges", segment_points(deformed, g.panel_edges),
+                        tuple(line_colors(EDGE_COLOR)), thickness=0.75, thickness_units="screen",
                     )  # fmt: skip
             for line in g.lines:
                 rgb = colormap.colors(np.array([density.get(int(e), 0.0) for e in line.element_ids]), 0.0, top)
-                scene.add_line_segments(
-                    f"/deformation/shape/{line.family.replace(' ', '_')}", segment_points(deformed, line.segments),
-                    np.repeat(rgb[:, None, :], 2, axis=1), thickness=3.0, thickness_units="screen",
+                ribbons = segment_fringe(segment_points(deformed, line.segments), rgb, RIBBON_WIDTH * g.size)
+                scene.add_glb(f"/deformation/shape/{line.family.replace(' ', '_')}", unlit_glb(ribbons))
+            marks = extremes(g, deformed, density)
+            for tag, (_element, value, at) in marks.items():
+                scene.add_point_cloud(
+                    f"/deformation/shape/{tag}_mark", at[None].astype(np.float32), MARK_COLOR,
+                    point_size=0.02 * g.size, point_shape="diamond", precision="float32",
+                )  # fmt: skip
+                scene.add_label(
+                    f"/deformation/shape/{tag}", f"{'▲' if tag == 'max' else '▼'} {tag} {value:.3g}", position=tuple(at),
+                    anchor="bottom-left" if tag == "max" else "top-right",
                 )  # fmt: skip
         at = int(np.argmax(magnitude))
         self.energy.content = (
@@ -139,12 +162,15 @@ class DeformationPanel(Panel):
             + f"Largest displacement {peak:.4g} {u.length} at grid {g.grid_ids[at]}, drawn ×{scale:.0f}. "
             + net_load(case, u.force)
         )
-        self.legend.content = colormap.legend_html(
-            "strain-energy density (element energy / volume)", 0.0, top, f"{u.length}·{u.force}/{u.length}³"
-        ) + (
-            f'<div style="font-size:0.75em">red: ≥ {top:.3g} (the {SCALE_PERCENTILE}th percentile of the elements; '
-            f"the highest is {highest:.3g}).</div>"
-        )
+        where = "; ".join(f"{tag} {v:.3g} at element {e}" for tag, (e, v, _) in marks.items())
+        bar = colormap.ColorBar(
+            f"strain-energy density (element energy / volume), peak at {case.slipper}", 0.0, top,
+            f"{u.length}·{u.force}/{u.length}³",
+            f"red: ≥ {top:.3g} (the {SCALE_PERCENTILE}th percentile of the elements; the highest is {highest:.3g}). "
+            f"{where}.",
+        )  # fmt: skip
+        self.legend.content = bar.html()
+        self.session.set_colorbar("Deformed shape", bar)
 
     def _draw_undeformed(self, g: StructureGeometry) -> None:
         self.session.scene.remove_by_name("/deformation/undeformed")
@@ -183,6 +209,28 @@ class DeformationPanel(Panel):
             f"{stem}-element-energy.csv",
             csv_bytes(["family", "element", f"energy [{L}*{u.force}]", f"volume [{L}^3]", "energy density"], rows_e),
         )
+
+
+def extremes(
+    g: StructureGeometry, xyz: np.ndarray, density: dict[int, float]
+) -> dict[str, tuple[int, float, np.ndarray]]:
+    """ "max"/"min" → (element, density, where it is drawn: its centre on ``xyz``) over the elements the
+    drawing has (panels and line elements) that have a volume."""
+    centres: dict[int, list] = {}
+    for p in g.panels:
+        for tri, e in zip(p.triangles, p.element_ids, strict=True):
+            centres.setdefault(int(e), []).append(xyz[tri].mean(axis=0))
+    for line in g.lines:
+        for seg, e in zip(line.segments, line.element_ids, strict=True):
+            centres.setdefault(int(e), []).append(xyz[seg].mean(axis=0))
+    known = [(density[e], e) for e in centres if e in density]
+    if not known:
+        return {}
+    (vmax, emax), (vmin, emin) = max(known), min(known)
+    return {
+        "max": (emax, vmax, np.mean(centres[emax], axis=0)),
+        "min": (emin, vmin, np.mean(centres[emin], axis=0)),
+    }
 
 
 def energy_density(element_energy: dict, volumes: dict[int, float]) -> dict[int, float]:

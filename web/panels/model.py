@@ -4,7 +4,8 @@ Picks the model (a bundled example, an archived or uploaded deck) and its slippe
 it (panels shaded by property, bars/rods/shear panels as lines, CONM2 masses as points, the
 slippers on their two rails), and states what an engineer checks first: units, element counts,
 mass, centre of gravity and the inertias about it (from the assembled mass matrix, as NASTRAN's
-weight generator reports them). Publishes the loaded sled as "model".
+weight generator reports them). Publishes the loaded sled as "model"; opening the tab shows it in
+the 3-D view.
 """
 
 from __future__ import annotations
@@ -71,6 +72,9 @@ class ModelPanel(Panel):
         self.show_slipper_labels.on_update(lambda _: self._toggle("/supports/labels", self.show_slipper_labels.value))
         self.show_grid_labels.on_update(lambda _: self._draw_grid_labels())
         self.export.on_click(lambda _: self._export())
+        # Opening the tab, or picking the model shown again, shows the model (not a mode or a shape).
+        session.subscribe("tab", lambda title: title == "Model" and session.show_layer("Model"))
+        session.on_repick(self.models.dropdown, lambda: session.show_layer("Model"))
 
     def start(self) -> None:
         self.models.refresh()

@@ -4,7 +4,10 @@ Lists every mode with its frequency, its kind (vertical bending, torsion, latera
 its vertical participation — the fraction of its kinetic energy in z, which says whether the ride
 can excite it (the thesis's in-plane modes 4 and 5 have none). The selected mode plays as a
 fringe plot of its displacement magnitude over the undeformed model (grey), with amplitude,
-play/pause and speed controls; frames are precomputed and toggled (``web.animation``).
+play/pause and speed controls; frames are precomputed and toggled (``web.animation``). Line
+elements are drawn as fringe-coloured ribbons (``web.surfaces.segment_fringe``: a line cannot show
+the colour bar's colours exactly), panel outlines dark; each frame marks where |u| is largest and
+smallest. Opening the tab, or picking a mode (the shown one too), shows the mode in the 3-D view.
 """
 
 from __future__ import annotations
@@ -17,9 +20,12 @@ from web.export import csv_bytes
 from web.modal_view import DEFAULT_MODES, ModeSet, mode_set
 from web.panels.base import Panel
 from web.session import LoadedModel, Session
-from web.surfaces import nodal_fringe, segment_points, unlit_glb
+from web.surfaces import line_colors, nodal_fringe, segment_fringe, segment_points, unlit_glb
 
 GHOST_COLOR = (185, 185, 185)
+EDGE_COLOR = (50, 50, 50)
+MARK_COLOR = (20, 20, 20)
+RIBBON_WIDTH = 0.006  # × the model's size: line elements as ribbons this wide
 
 
 class ModesPanel(Panel):
@@ -31,7 +37,7 @@ class ModesPanel(Panel):
         self.choice = gui.add_dropdown("Mode", ("(none)",), hint="pick a mode to animate it")
         self.table = gui.add_markdown("")
         with gui.add_folder("Animation"):
-            self.play = gui.add_button("Pause", icon="player-pause")
+            self.play = gui.add_button("Play", icon="player-play", hint="shows the mode in the 3-D view, playing")
             self.amplitude = gui.add_slider(
                 "Amplitude [%]", min=1.0, max=30.0, step=0.5, initial_value=8.0,
                 hint="the largest modal displacement is drawn as this percentage of the model's size",
@@ -50,6 +56,8 @@ class ModesPanel(Panel):
         session.on_close(self.player.stop)
         session.subscribe("model", self._on_model)
         session.subscribe("layer", self._on_layer)
+        session.subscribe("tab", self._on_tab)
+        session.on_repick(self.choice, lambda: self._select(user=True))
         self.count.on_update(lambda _: self._compute())
         self.choices.on_change(self.choice, lambda user: self._select(user=user))
         self.choices.on_change(self.amplitude, lambda user: self._changed(user=user))
@@ -102,7 +110,13 @@ class ModesPanel(Panel):
         elif self.session.layer_name == "Mode shape":
             self._build_frames()
 
+    def _on_tab(self, title: str) -> None:
+        """The engineer opened the Modes tab: show the selected mode."""
+        if title == "Modes" and self.selected() is not None and self.session.layer_name != "Mode shape":
+            self.session.show_layer("Mode shape")
+
     def _on_layer(self, layer: str) -> None:
+        self._label_play()
         if layer != "Mode shape":
             self.player.pause()
             return
@@ -110,6 +124,13 @@ class ModesPanel(Panel):
             self._build_frames()
         elif self._wants_play:
             self.player.play()
+
+    def _label_play(self) -> None:
+        """ "Pause" only while the mode plays in the 3-D view; otherwise "Play" (which shows it)."""
+        playing = self._wants_play and self.session.layer_name == "Mode shape"
+        label, icon = ("Pause", "player-pause") if playing else ("Play", "player-play")
+        if self.play.label != label:
+            self.play.label, self.play.icon = label, icon
 
     # ---- frames
 
@@ -127,7 +148,9 @@ class ModesPanel(Panel):
         rgb = colormap.colors(magnitude, 0.0, 1.0)
         amplitude = float(self.amplitude.value) / 100.0 * g.size
         triangles = g.all_triangles()
-        segments = g.line_segments() if g.dense else g.wireframe()  # outlines ride along unless too many
+        lines = g.line_segments()
+        edges = g.panel_edges if not g.dense else np.zeros((0, 2), dtype=np.int64)  # outlines unless too many
+        highest, lowest = int(np.argmax(magnitude)), int(np.argmin(magnitude))
         scene = self.session.scene
         frames = []
         with self.session.atomic():
@@ -151,25 +174,46 @@ class ModesPanel(Panel):
                 frame = scene.add_frame(name, show_axes=False, visible=False)
                 if len(triangles):
                     scene.add_glb(f"{name}/surface", unlit_glb(nodal_fringe(xyz, triangles, rgb)))
-                if len(segments):
+                if len(lines):
+                    # A line element's colour: the mean of its two ends' |u|.
+                    line_rgb = colormap.colors(magnitude[lines].mean(axis=1), 0.0, 1.0)
+                    ribbons = segment_fringe(segment_points(xyz, lines), line_rgb, RIBBON_WIDTH * g.size)
+                    scene.add_glb(f"{name}/lines", unlit_glb(ribbons))
+                if len(edges):
                     scene.add_line_segments(
-                        f"{name}/lines",
-                        segment_points(xyz, segments),
-                        rgb[segments].astype(np.uint8),
-                        thickness=2.0,
-                        thickness_units="screen",
-                    )
+                        f"{name}/edges", segment_points(xyz, edges), tuple(line_colors(EDGE_COLOR)),
+                        thickness=1.0, thickness_units="screen",
+                    )  # fmt: skip
+                self._add_marks(name, xyz, g, magnitude, highest, lowest)
                 frames.append(frame)
         self._frames = frames
         self._stale = False
-        self.legend.content = colormap.legend_html(f"mode {j + 1}: displacement magnitude |u| / max |u|", 0.0, 1.0) + (
-            f'<div style="font-size:0.75em">{modes.frequencies_hz[j]:.2f} Hz, drawn at max |u| = '
-            f"{self.amplitude.value:g} % of the model size ({amplitude:.3g} {_length(loaded)}); "
-            "a mode's amplitude is arbitrary.</div>"
-        )
+        bar = colormap.ColorBar(
+            f"mode {j + 1}: displacement magnitude |u| / max |u|", 0.0, 1.0, "",
+            f"{modes.frequencies_hz[j]:.2f} Hz, drawn at max |u| = {self.amplitude.value:g} % of the model size "
+            f"({amplitude:.3g} {_length(loaded)}); a mode's amplitude is arbitrary. Max |u| at grid "
+            f"{g.grid_ids[highest]}, min ({magnitude[lowest]:.2g}) at grid {g.grid_ids[lowest]}.",
+        )  # fmt: skip
+        self.legend.content = bar.html()
+        self.session.set_colorbar("Mode shape", bar)
         self.player.reset()
         if self._wants_play:
             self.player.play()
+
+    def _add_marks(self, name: str, xyz: np.ndarray, g, magnitude: np.ndarray, highest: int, lowest: int) -> None:
+        """Markers at the grids of the largest and smallest |u| (the smallest: a slipper, usually)."""
+        scene = self.session.scene
+        at = xyz[[highest, lowest]].astype(np.float32)
+        scene.add_point_cloud(
+            f"{name}/extremes", at, MARK_COLOR, point_size=0.02 * g.size, point_shape="diamond", precision="float32"
+        )
+        scene.add_label(
+            f"{name}/max", f"▲ max |u| (grid {g.grid_ids[highest]})", position=tuple(at[0]), anchor="bottom-left"
+        )
+        scene.add_label(
+            f"{name}/min", f"▼ min |u| {magnitude[lowest]:.2g}", position=tuple(at[1]),
+            anchor="top-right",
+        )  # fmt: skip
 
     def _show_frame(self, previous: int | None, current: int) -> None:
         frames = self._frames
@@ -181,14 +225,16 @@ class ModesPanel(Panel):
                 frames[previous].visible = False
 
     def _toggle_play(self) -> None:
+        if self.session.layer_name != "Mode shape":  # "Play" off the mode layer: show the mode, playing
+            self._wants_play = True
+            self.session.show_layer("Mode shape")
+            return
         self._wants_play = not self._wants_play
-        self.play.label, self.play.icon = ("Pause", "player-pause") if self._wants_play else ("Play", "player-play")
-        if not self._wants_play:
-            self.player.pause()
-        elif self.session.layer_name == "Mode shape":
+        self._label_play()
+        if self._wants_play:
             self.player.play()
         else:
-            self.session.show_layer("Mode shape")
+            self.player.pause()
 
     def _export(self) -> None:
         modes = self.modes
