@@ -249,11 +249,11 @@ class Session:
             self.target.initial_camera.look_at = tuple(c)
 
     def _draw_triad(self, g: StructureGeometry) -> None:
-        """The basic x, y, z axes ahead of the nose, clear of the rails' labels, outside the layers
-        (always shown)."""
+        """The basic x, y, z axes by the rear of the right rail, on the camera's side of it and clear of
+        the rails' labels, outside the layers (always shown)."""
         length = 0.12 * g.size
-        lo, hi = g.xyz.min(axis=0), g.xyz.max(axis=0)
-        origin = np.array([hi[0] + 0.3 * g.size, lo[1] - 0.15 * g.size, lo[2]])
+        lo = g.xyz.min(axis=0)
+        origin = np.array([lo[0], lo[1] - 0.3 * g.size, lo[2]])
         with self.atomic():
             self.scene.add_frame("/triad", show_axes=False, position=tuple(origin))
             for i, name in enumerate("xyz"):
