@@ -1,8 +1,8 @@
 """One realization of a study, ridden again on demand: its time histories and its inertial load cases.
 
 The re-ride is ``archive.replay``'s (bit-identical to the archived chunk); this module adds what
-the API makes of it. A history is made when first asked for, at the decimation asked for, and
-archived as an artifact of the run that holds it; later requests read the file.
+the API makes of it. A history is made when first asked for, ridden at every step and min–max
+decimated as asked for (every extreme kept), and archived as an artifact of the run that holds it; later requests read the file.
 
 The inertial load cases (eq. 41: P_i = −m_i (z̈ + (x_i − x_cg) θ̈ + Σ φ_ij q̈_j) at each slipper's peak)
 and, with the FE model, their static response (displacements, Table 3's strain energy) come from the
@@ -71,15 +71,21 @@ def default_every(where: Realization) -> int:
 
 
 def history(archive: Archive, where: Realization, every: int, max_samples: int) -> ArtifactRecord:
-    """The realization's history sampled every ``every`` integration steps (one column per quantity)."""
+    """The realization's history (one column per quantity), ridden at full rate and min–max decimated
+    to buckets of ``every`` integration steps (``solver.ride.decimate``: every extreme kept)."""
+    from solver.ride.decimate import envelope, rows_after
 
     def compute():
-        prep, result = _ride(archive, where, every)
+        prep, result = _ride(archive, where, 1)
         table, columns = _history_table(prep, result)
-        if len(table) > max_samples:
+        if rows_after(len(table), every) > max_samples:
             raise Problem(
-                422, "Invalid input", f"{len(table)} samples; at most {max_samples}: raise every", kind="invalid-input"
+                422,
+                "Invalid input",
+                f"{rows_after(len(table), every)} samples; at most {max_samples}: raise every",
+                kind="invalid-input",
             )
+        table = envelope(table, every)
         return {"table": table, "columns_json": np.frombuffer(json.dumps(columns).encode(), dtype=np.uint8)}
 
     return _cached(archive, where.run.id, f"history-{where.spawn}-{every}", compute)
@@ -98,11 +104,10 @@ def _history_table(prep, result) -> tuple[np.ndarray, list[str]]:
     return history_csv.table(prep.system, result.history), history_csv.columns(prep.system)
 
 
-def read_history(archive: Archive, artifact: ArtifactRecord, stride: int = 1) -> tuple[list[str], np.ndarray]:
-    """Column headers (``name [unit]``) and the samples, every ``stride``-th row (read only those)."""
+def read_history(archive: Archive, artifact: ArtifactRecord) -> tuple[list[str], np.ndarray]:
+    """Column headers (``name [unit]``) and the samples."""
     columns = json.loads(archive.arrays.read(artifact.content_hash, "columns_json").tobytes().decode())
-    table = archive.arrays.read(artifact.content_hash, "table", np.s_[::stride])
-    return columns, table
+    return columns, archive.arrays.read(artifact.content_hash, "table")
 
 
 def inertial(archive: Archive, where: Realization) -> ArtifactRecord:

@@ -81,3 +81,9 @@ def peak_statistics(peaks: np.ndarray, ok: np.ndarray, names: list[str]) -> dict
             "p95": float(np.percentile(v, 95)) if v.size else None,
         }
     return out
+
+
+def history_note(path: str, rows: int, every: int) -> dict:
+    """What ``--history`` wrote: the file, its rows and how they were decimated (``solver.ride.decimate``)."""
+    how = "every step" if every <= 1 else f"min–max decimated to buckets of {every} steps (every extreme kept)"
+    return {"file": path, "rows": rows, "every": every, "note": f"{rows} rows in {path}, {how}"}

@@ -3,7 +3,7 @@
 SPEC is a YAML or JSON ride spec (``sledyne schema ride``). Prints per slipper the peak dynamic
 force, its time and the acceleration vector there (Table 2, also in its units), the inertial load
 case's total strain energy (Table 3) when the spec names an FE model, impacts, contact time and
-the largest mass-point acceleration. ``--history`` writes the decimated histories as CSV,
+the largest mass-point acceleration. ``--history`` writes the histories as CSV (min–max decimated),
 ``--nastran DIR`` each slipper's inertial load case as a static NASTRAN deck and FORCE cards.
 """
 
@@ -18,7 +18,7 @@ import yaml
 from pydantic import ValidationError
 
 from cli.common import finite_json as _finite
-from cli.common import peak_statistics, print_json
+from cli.common import history_note, peak_statistics, print_json
 from cli.main import UserError
 
 
@@ -26,7 +26,11 @@ def register(sub) -> None:
     p = sub.add_parser("ride", help="ride a sled over a rough rail: peak slipper forces, Table 2 and Table 3")
     p.add_argument("spec", help="ride spec, YAML or JSON (see `sledyne schema ride`)")
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
-    p.add_argument("--history", metavar="FILE.csv", help="write the decimated time histories as CSV")
+    p.add_argument(
+        "--history",
+        metavar="FILE.csv",
+        help="write the time histories as CSV (history.every: 1 = every step, N = min–max buckets of N steps)",
+    )
     p.add_argument("--nastran", metavar="DIR", help="write each slipper's inertial load case as NASTRAN bulk data")
     p.add_argument("--threads", type=int, default=None, help="threads for an ensemble (default: all cores)")
     p.set_defaults(run=run)
@@ -88,8 +92,9 @@ def _single(args, prep, result, elapsed) -> int:
     summary["notes"] = prep.notes
     summary["elapsed_s"] = elapsed
     if args.history:
-        rows = write_history_csv(args.history, prep.system, result.history)
-        summary["history"] = {"file": args.history, "rows": rows}
+        every = prep.spec.history.every
+        rows = write_history_csv(args.history, prep.system, result.history, every)
+        summary["history"] = history_note(args.history, rows, every)
     if args.nastran:
         out = Path(args.nastran)
         out.mkdir(parents=True, exist_ok=True)
@@ -156,7 +161,7 @@ def _print(prep, result, cases, summary) -> None:
     for note in prep.notes:
         out.write(f"note: {note}\n")
     if "history" in summary:
-        out.write(f"history: {summary['history']['rows']} rows in {summary['history']['file']}\n")
+        out.write(f"history: {summary['history']['note']}\n")
 
 
 def _ensemble(args, prep, ens, elapsed) -> int:

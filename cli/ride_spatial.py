@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from cli.common import finite_json as _finite
-from cli.common import peak_statistics, print_json
+from cli.common import history_note, peak_statistics, print_json
 
 
 def report(args, prep, result, elapsed) -> int:
@@ -25,7 +25,9 @@ def report(args, prep, result, elapsed) -> int:
     if prep.spec.inertial.enabled and prep.structural_model is not None:
         summary["inertial"] = _inertial(args, prep, ens)
     if args.history:
-        summary["history"] = {"file": args.history, "rows": write_history_csv(args.history, prep.system, history)}
+        every = prep.spec.history.every
+        rows = write_history_csv(args.history, prep.system, history, every)
+        summary["history"] = history_note(args.history, rows, every)
     if args.json:
         print_json(_finite(summary))
         return 0
@@ -97,7 +99,7 @@ def _print(prep, s: dict) -> None:
     for note in s["notes"]:
         out.write(f"note: {note}\n")
     if "history" in s:
-        out.write(f"history: {s['history']['rows']} rows in {s['history']['file']}\n")
+        out.write(f"history: {s['history']['note']}\n")
 
 
 def _ensemble(args, prep, ens, elapsed) -> int:

@@ -36,7 +36,7 @@ def _app():
         # clone that first compile takes longer than schemathesis' 10 s read timeout. The fuzz is
         # about answers, not compile latency, so compile it here, at the spec's own decimation.
         history = f"/api/v1/studies/{job['id']}/cases/0/realizations/0/history"
-        assert client.get(history, params={"max_points": 2}, headers={"X-API-Key": key}).status_code == 200
+        assert client.get(history, params={"max_points": 3}, headers={"X-API-Key": key}).status_code == 200
     return _STATE["app"]
 
 

@@ -14,8 +14,10 @@ from web_support import SLIPPERS, build_archive, session_on_server
 
 from solver.fe.assembly import assemble
 from solver.fe.io import load_model
+from solver.ride.decimate import rows_after
 from web.animation import phase_levels
 from web.backend.local import LocalBackend
+from web.history_charts import CHART_ROWS
 from web.mass_properties import mass_properties
 from web.structure import build_geometry, element_volumes
 
@@ -198,20 +200,22 @@ def test_ride_panel_re_rides_the_archived_realization(session, archive_dir):
         assert rp.result.peaks[name].force == case.arrays["peak_force"][0, s]  # bit for bit
     chart = panel.forces.handle
     assert len(chart.data) == 5
-    assert len(chart.data[0]) == len(rp.history)
+    assert len(rp.history) == rp.result.integration.n_steps + 1  # every step
+    assert len(chart.data[0]) <= min(CHART_ROWS, len(rp.history))  # drawn: every step, or each bucket's extremes
     assert chart.title.startswith("Slipper forces")
-    # Peak markers: each slipper's series draws one point, at its peak sample.
-    for series, name in zip(chart.series[1:], ["F1", "F2", "A1", "A2"], strict=True):
+    # Peak markers: each slipper's series draws one point, on its line at its peak: time and force exact.
+    for series, column, name in zip(chart.series[1:], chart.data[1:], ["F1", "F2", "A1", "A2"], strict=True):
         (i,) = series["points"]["filter"]
-        assert abs(rp.history.t[i] - rp.result.peaks[name].time) <= rp.history.t[1] - rp.history.t[0]
+        assert chart.data[0][i] == rp.result.peaks[name].time
+        assert abs(column[i]) == np.abs(column).max() == rp.result.peaks[name].force
     # Node accelerations in g: eq. (4) at the mass points, the largest one chosen first.
     node = panel.node_chart.handle
     i = int(rp.result.node_max["node"])
     assert panel.node.value == panel.node.options[i]
     assert f"{rp.result.node_max['in_g']:.4g} g" in node.series[1]["label"]
-    # The chart samples once per station; the ride's own maximum is over every step.
-    sampled = np.max(np.abs(node.data[1]))
-    assert 0.5 * rp.result.node_max["in_g"] < sampled <= rp.result.node_max["in_g"] * (1 + 1e-12)
+    # Drawn from every step: the chart's largest |a| is the ride's (its observer's sum, to round-off).
+    drawn = np.max(np.abs(node.data[1]))
+    assert abs(drawn - rp.result.node_max["in_g"]) <= 1e-12 * rp.result.node_max["in_g"]
     contact = panel.contact.handle
     assert set(np.unique(contact.data[-1])) <= {-1.0, 0.0, 1.0}
     assert contact.scales["x"]["range"][0] <= rp.result.peaks["F1"].time <= contact.scales["x"]["range"][1]
@@ -224,7 +228,11 @@ def test_ride_histories_download_as_csv_with_units(session):
     rows = list(csv.reader(io.StringIO(content.decode())))
     assert rows[0][0] == "t [s]"
     assert any(h.startswith("F1_force [lbf]") for h in rows[0])
-    assert len(rows) == len(panel.replay.history) + 1
+    rp = panel.replay
+    every = rp.prepared.spec.history.every
+    assert len(rows) == rows_after(len(rp.history), every) + 1  # the spec's min–max decimation
+    f1 = [h.split(" [")[0] for h in rows[0]].index("F1_force")
+    assert max(abs(float(r[f1])) for r in rows[1:]) == rp.result.peaks["F1"].force  # every extreme kept
 
 
 def test_deformation_panel_strain_energy_is_table_3(session):

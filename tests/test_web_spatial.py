@@ -22,10 +22,11 @@ import numpy as np
 import pytest
 from web_support import complete_study, run_study, session_on_server, skip_client_build, thesis_spec
 
+from solver.ride.decimate import rows_after
 from solver.ride.kernel import W_RAIL, W_STATE
 from web import headless
 from web.backend.local import LocalBackend
-from web.ride_animation import BEARING_COLOR, FREE_COLOR, LAYER
+from web.ride_animation import BEARING_COLOR, FREE_COLOR, LAYER, frame_samples
 from web.surfaces import segment_points
 
 
@@ -101,13 +102,11 @@ def test_the_ride_panel_marks_the_archived_vertical_and_lateral_peaks(ride):
             assert t[i] == arrays[when][1, s]
             assert abs(column[i]) == archived
             assert np.abs(column).max() == archived
-            # Every history sample is on the line as the solver recorded it.
-            at = np.searchsorted(t, h.t)
-            np.testing.assert_array_equal(t[at], h.t)
-            sampled = column[at]
+            # Every drawn point is a step of the history as the solver recorded it, at its own time.
+            at = np.searchsorted(h.t, t)
+            np.testing.assert_array_equal(h.t[at], t)
             recorded = forces[:, [x.name for x in rp.system.slippers].index(name)]
-            peaks_here = np.isin(h.t, [arrays[when][1, j] for j in range(4)])
-            np.testing.assert_array_equal(sampled[~peaks_here], recorded[~peaks_here])
+            np.testing.assert_array_equal(column, recorded[at])
     for name in ("F1", "A2"):
         s = ride.data.slippers.index(name)
         assert f"| {name} | {arrays['peak_vertical_force'][1, s]:,.0f} |" in ride.peaks.content
@@ -118,11 +117,16 @@ def test_the_cg_charts_are_the_rides_rigid_motion(ride):
     rb = rp.result.rigid_history()
     translation, rotation = ride.rigid.handle, ride.rotations.handle
     assert [s["label"] for s in translation.series[1:3]] == ["sway y [in]", "heave z [in]"]
-    np.testing.assert_array_equal(translation.data[1], rb[:, 0])
-    np.testing.assert_array_equal(translation.data[2], rb[:, 1])
+    at = np.searchsorted(rp.history.t, translation.data[0])  # the drawn steps (each bucket's extremes)
+    np.testing.assert_array_equal(rp.history.t[at], translation.data[0])
+    np.testing.assert_array_equal(translation.data[1], rb[at, 0])
+    np.testing.assert_array_equal(translation.data[2], rb[at, 1])
+    assert np.max(translation.data[1]) == rb[:, 0].max() and np.min(translation.data[2]) == rb[:, 1].min()
     assert "[mrad]" in rotation.title
+    at = np.searchsorted(rp.history.t, rotation.data[0])
     for col, a in zip(rotation.data[1:4], (2, 3, 4), strict=True):
-        np.testing.assert_allclose(col, 1e3 * rb[:, a], rtol=1e-15)
+        np.testing.assert_allclose(col, 1e3 * rb[at, a], rtol=1e-15)
+        assert np.max(col) == np.max(1e3 * rb[:, a])  # every extreme drawn
     # The summary is the rigid part of the slipper motions: the rigid field it spans reproduces the
     # slippers' vertical travel to within their (small) elastic share.
     system = rp.system
@@ -140,10 +144,13 @@ def test_the_contact_charts_follow_each_slippers_railhead(ride):
         contact = system.contacts[c]
         d = chart.handle.data
         assert chart.handle.title.startswith(f"A1 {direction}")
-        np.testing.assert_array_equal(d[1], h.contacts[:, c, W_RAIL])
+        at = np.searchsorted(h.t, d[0])  # the drawn steps: each bucket's extremes, every step in the window
+        np.testing.assert_array_equal(h.t[at], d[0])
+        np.testing.assert_array_equal(d[1], h.contacts[at, c, W_RAIL])
         np.testing.assert_allclose(d[2] - d[1], contact.half_gap, rtol=1e-12)
-        np.testing.assert_array_equal(d[4], h.eta[:, contact.dof])
-        np.testing.assert_array_equal(d[5], h.contacts[:, c, W_STATE])
+        np.testing.assert_array_equal(d[4], h.eta[at, contact.dof])
+        np.testing.assert_array_equal(d[5], h.contacts[at, c, W_STATE])
+        assert d[4].max() == h.eta[:, contact.dof].max() and d[4].min() == h.eta[:, contact.dof].min()
         assert set(np.unique(d[5])) <= {-1.0, 0.0, 1.0}
         assert len(set(np.unique(d[5]))) >= 2  # it bears and it floats
 
@@ -155,10 +162,11 @@ def test_the_animation_draws_u_equals_T_eta_at_the_stated_exaggeration(session, 
     assert handle(session, "/ride").visible
     assert not handle(session, "/supports").visible  # the ride draws its own rails and slippers
     handle(session, "/ride/rails/rail_0")
-    assert len(anim._frames) == len(rp.history.t)  # a short ride: one frame per sample
     g = anim.geometry
+    assert list(anim.samples) == list(frame_samples(len(rp.history.t), len(g.grid_ids)))  # evenly spaced steps
+    assert len(anim._frames) == len(anim.samples)
     rows = [list(rp.system.grids).index(int(gid)) for gid in g.grid_ids]
-    u_all = np.stack([rp.result.grid_displacements(k)[rows, :3] for k in range(len(rp.history.t))])
+    u_all = np.stack([rp.result.grid_displacements(k)[rows, :3] for k in anim.samples])
     top = np.linalg.norm(u_all, axis=2).max()
     assert anim.scale * top == pytest.approx(anim.exaggeration.value / 100 * g.size, rel=1e-12)
     assert f"×{anim.scale:,.0f}" in anim.legend.content
@@ -169,11 +177,11 @@ def test_the_animation_draws_u_equals_T_eta_at_the_stated_exaggeration(session, 
         lines = handle(session, f"/ride/shape/f{k:03d}/lines")
         expected = segment_points(g.xyz + anim.scale * u_all[k], segments)
         np.testing.assert_allclose(lines.points, expected, atol=1e-4 * g.size)  # float32 on the wire
-        assert handle(session, f"/ride/shape/f{k:03d}/time").text == f"t = {rp.history.t[k]:.4f} s"
+        assert handle(session, f"/ride/shape/f{k:03d}/time").text == f"t = {rp.history.t[anim.samples[k]]:.4f} s"
         dots = handle(session, f"/ride/shape/f{k:03d}/slippers")
         for row, slipper in zip(dots.colors, g.slippers, strict=True):
             mine = [c for c, contact in enumerate(rp.system.contacts) if contact.slipper == slipper.name]
-            want = BEARING_COLOR if np.any(states[k, mine] != 0) else FREE_COLOR
+            want = BEARING_COLOR if np.any(states[anim.samples[k], mine] != 0) else FREE_COLOR
             assert tuple(int(v) for v in row) == want, (k, slipper.name)
 
 
@@ -184,7 +192,8 @@ def test_the_time_cursor_moves_the_view_and_every_chart(session, ride):
     anim.go_to.value = label  # on_update: seek there
     t = anim._instants[label]
     k = anim.player.step
-    assert abs(rp.history.t[anim.sample] - t) <= rp.history.t[1] - rp.history.t[0]
+    frame_step = rp.history.t[anim.samples[1]] - rp.history.t[anim.samples[0]]
+    assert abs(rp.history.t[anim.sample] - t) <= 0.5 * frame_step * (1 + 1e-9)  # the nearest frame
     assert [i for i, f in enumerate(anim._frames) if f.visible] == [k]
     assert anim.time.value == pytest.approx(rp.history.t[anim.sample], abs=anim.time.step)
     for chart in ride.time_charts:
@@ -194,10 +203,11 @@ def test_the_time_cursor_moves_the_view_and_every_chart(session, ride):
         (i,) = np.flatnonzero(spike)
         assert chart.handle.data[0][i] == rp.history.t[anim.sample], chart.handle.title
     # The slider moves it too, to the nearest frame.
-    anim.time.value = float(rp.history.t[10])
-    assert anim.sample == 10
+    tenth = int(anim.samples[10])
+    anim.time.value = float(rp.history.t[tenth])
+    assert anim.sample == tenth
     (i,) = np.flatnonzero(ride.forces.handle.data[-1])
-    assert ride.forces.handle.data[0][i] == rp.history.t[10]
+    assert ride.forces.handle.data[0][i] == rp.history.t[tenth]
     # Playing steps through the frames, one on screen at a time; off the ride layer it stops.
     anim._toggle_play()
     seen = set()
@@ -221,7 +231,13 @@ def test_the_history_csv_has_the_3d_columns(session, ride):
     assert rows[0][:2] == ["t [s]", "X [in]"]
     assert "cg roll [rad]" in rows[0]
     assert "F1.lateral_force [lbf]" in rows[0]
-    assert len(rows) == len(ride.replay.history.t) + 1
+    rp = ride.replay
+    assert len(rows) == rows_after(len(rp.history.t), rp.prepared.spec.history.every) + 1  # min–max decimated
+    ens = rp.result.ensemble
+    for kind in ("vertical", "lateral", "resultant"):
+        column = rows[0].index(f"A2_{kind} [lbf]")
+        top = max(abs(float(r[column])) for r in rows[1:])
+        assert top == ens.peak_force(kind)[0, ens.slipper_names.index("A2")]  # the table's peak, bit for bit
 
 
 # ---- the Deformation panel

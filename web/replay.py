@@ -26,7 +26,7 @@ import numpy as np
 from archive.replay import replay as ride_again
 from web.backend.base import RideInputs
 
-HISTORY_EVERY = 10  # steps between samples: one per profile station (SLEDYNE's own print interval)
+HISTORY_EVERY = 1  # every step: the charts decimate what they draw (min–max, every extreme kept)
 
 
 @dataclass(frozen=True)

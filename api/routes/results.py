@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import json
-import math
 from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
@@ -24,6 +23,7 @@ from api.problems import Problem, conflict, invalid_field, responses
 from api.routes.studies import RETRY_AFTER_S, get_record
 from archive.reduce import RESULTS_TABLE, stored_tables
 from archive.store import Archive
+from solver.ride.decimate import envelope, every_for
 
 router = APIRouter(prefix="/studies/{study_id}", tags=["results"])
 
@@ -157,6 +157,14 @@ async def _realization(study_id: ResourceId, case: CaseIndex, realization: Reali
 At = Annotated[Realization, Depends(_realization)]
 
 
+DECIMATION = (
+    "min-max: row 0 is the initial state; after it, each bucket of `every` integration steps (times `stride` "
+    "when max_points asks for fewer rows) is two rows holding, in every column, the bucket's minimum and "
+    "maximum in the order they occurred. Every column's extremes are the ride's, bit for bit; a value's "
+    "time is known to within its bucket. every=1 without max_points: every step."
+)
+
+
 @router.get(f"{_REALIZATION}/history", responses=_content("json", "csv"))
 def get_history(
     request: Request,
@@ -166,10 +174,16 @@ def get_history(
     at: At,
     every: Annotated[
         int | None,
-        Query(ge=1, le=100_000, description="integration steps between samples (default: the spec's history.every)"),
+        Query(
+            ge=1,
+            le=100_000,
+            description="integration steps per min–max bucket: 1 = every step; N = each bucket of N steps as its "
+            "minimum and maximum in every column (default: the spec's history.every)",
+        ),
     ] = None,
     max_points: Annotated[
-        int | None, Query(ge=2, le=10_000_000, description="at most this many samples (every n-th)")
+        int | None,
+        Query(ge=3, le=10_000_000, description="at most this many samples (coarser min–max buckets, extremes kept)"),
     ] = None,
     columns: Annotated[
         str | None, Query(max_length=2000, description="comma-separated names, e.g. t,z_ddot,F1_force")
@@ -184,8 +198,8 @@ def get_history(
     every = every or replay.default_every(where)
     artifact = replay.history(archive, where, every, settings.max_history_samples)
     samples = archive.arrays.names(artifact.content_hash)["table"].shape[0]
-    stride = max(1, math.ceil(samples / max_points)) if max_points else 1
-    headers, table = replay.read_history(archive, artifact, stride)
+    stride = every_for(samples, max_points) if max_points else 1
+    headers, table = replay.read_history(archive, artifact)
     names = [h.split(" [")[0] for h in headers]
     units = {n: h[len(n) + 2 : -1] if h.endswith("]") else "" for n, h in zip(names, headers, strict=True)}
     keep = list(range(len(names)))
@@ -196,12 +210,14 @@ def get_history(
             raise invalid_field("columns", f"unknown columns {', '.join(unknown[:5])}; there are {', '.join(names)}")
         keep = [names.index(c) for c in wanted]
     tag = f"{artifact.content_hash}-{stride}-{','.join(map(str, keep))}-{fmt}"
+    chosen = [names[i] for i in keep]
 
     def render():
+        kept = envelope(table[:, keep], stride)  # the chosen columns' extremes, bucket by bucket
         if fmt == "csv":
             out = io.StringIO()
             out.write(",".join(headers[i] for i in keep) + "\n")
-            np.savetxt(out, table[:, keep], delimiter=",", fmt="%.17g")
+            np.savetxt(out, kept, delimiter=",", fmt="%.17g")
             return out.getvalue().encode()
         return json_bytes(
             {
@@ -210,9 +226,10 @@ def get_history(
                 "realization": realization,
                 "every": every,
                 "stride": stride,
-                "samples": int(table.shape[0]),
-                "units": {names[i]: units[names[i]] for i in keep},
-                "columns": {names[i]: table[:, i].tolist() for i in keep},
+                "decimation": DECIMATION,
+                "samples": int(kept.shape[0]),
+                "units": {n: units[n] for n in chosen},
+                "columns": {n: kept[:, j].tolist() for j, n in enumerate(chosen)},
             }
         )
 

@@ -28,17 +28,18 @@ def prepare_ride(spec: RideSpec | dict, base_dir: str | Path = ".", *, first_rea
 def run(spec: RideSpec | dict, base_dir: str | Path = ".", *, history: bool = True, threads: int | None = None):
     """Ride a spec: (prepared, one ride with histories) for one realization, else (prepared, ensemble).
 
-    The planar ride returns a ``RideResult`` or an ``EnsembleResult``; the 3-D ride a
+    A single ride's history is recorded at every step (full rate); ``solver.ride.decimate`` thins
+    it to the spec's ``history.every`` where it is written or drawn. The planar ride returns a ``RideResult`` or an ``EnsembleResult``; the 3-D ride a
     ``(SpatialEnsembleResult, SpatialHistory | None)`` pair or a ``SpatialEnsembleResult``."""
     prep = prepare_ride(spec, base_dir)
     kw = prep.ride_kwargs()
     single = prep.spec.realizations == 1
-    every = prep.spec.history.every if history and single else 0
+    every = 1 if history and single else 0
     if is_spatial(prep):
         from solver.ride.spatial.ride import ride, simulate
 
         if single:  # always with histories: the cg's motion is summarized from them
-            return prep, ride(prep.system, prep.profile, history_every=prep.spec.history.every, **kw)
+            return prep, ride(prep.system, prep.profile, history_every=1, **kw)
         return prep, simulate(prep.system, prep.profile, threads=threads, **kw)[0]
     from solver.ride.driver import ride, simulate
 

@@ -1,4 +1,5 @@
-"""Decimated ride histories as CSV: one row per sample, a header naming each column and its unit."""
+"""Ride histories as CSV: one row per step or per min–max bucket (``decimate``), a header naming each
+column and its unit."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.ride.decimate import envelope
 from solver.ride.equations import RideSystem
 from solver.ride.results import RideHistory, dof_names
 
@@ -43,9 +45,9 @@ def table(system: RideSystem, history: RideHistory) -> np.ndarray:
     )
 
 
-def write_history_csv(path: str | Path, system: RideSystem, history: RideHistory) -> int:
-    """Write the history; returns the number of rows."""
-    return write_table_csv(path, columns(system), table(system, history))
+def write_history_csv(path: str | Path, system: RideSystem, history: RideHistory, every: int = 1) -> int:
+    """Write the history, min–max decimated to buckets of ``every`` steps; returns the number of rows."""
+    return write_table_csv(path, columns(system), envelope(table(system, history), every))
 
 
 def write_table_csv(path: str | Path, header: list[str], data: np.ndarray) -> int:

@@ -64,7 +64,7 @@ class SlipperPeak:
 
 @dataclass
 class RideHistory:
-    """Decimated time histories (rows = samples)."""
+    """Time histories as recorded (rows = steps; every step where asked for: ``formulation.run``)."""
 
     t: np.ndarray
     X: np.ndarray  # X̄(t), aft slipper's track position

@@ -177,7 +177,12 @@ def _integrator_document(value):
 
 
 class HistorySpec(_Spec):
-    every: Annotated[int, Field(ge=1)] = Field(10, description="steps between samples (10 = one per profile station)")
+    every: Annotated[int, Field(ge=1)] = Field(
+        10,
+        description="integration steps per bucket of the written history: 1 = every step (full rate); N > 1 = "
+        "each bucket of N steps kept as its minimum and maximum in every column (min–max decimation: "
+        "the history's extremes are the ride's, bit for bit; 10 = one bucket per profile station)",
+    )
 
 
 class InertialSpec(_Spec):

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from solver.ride.decimate import envelope
 from web import charts
 from web.backend.base import StudyData, StudyEntry
 from web.export import csv_bytes
+from web.history_charts import history_words, thinned
 from web.panels import ride_spatial
 from web.panels.pickers import StudyPicker, StudyView
 from web.replay import Replay, replay
@@ -111,7 +113,7 @@ class RidePanel(StudyView):
         archived = case.arrays["peak_force"][r]
         check = max(abs(res.peaks[s].force - archived[i]) for i, s in enumerate(self.data.slippers))
         self.status.content = (
-            f"Study {self.data.id}, {self.case.value}, realization {r}: {len(ridden.history)} samples, "
+            f"Study {self.data.id}, {self.case.value}, realization {r}: {history_words(len(ridden.history))}, "
             f"h = {res.integration.step:.3g} s ({res.integration.method}). "
             + ("Peaks match the archive." if check == 0 else f"⚠ peaks differ from the archive by {check:.3g}.")
         )
@@ -273,19 +275,19 @@ class RidePanel(StudyView):
         h = rp.history
         a = rp.node_accelerations[:, i] / rp.gravity
         nm = rp.result.node_max
-        if i == int(nm["node"]):
-            # The ride tracks the largest |a| at every step; the chart has one sample per station.
+        if i == int(nm["node"]):  # the ride's own figure: the observer tracks the largest |a| at every step
             k = charts.nearest_index(h.t, nm["time"])
             label = f"a [g] (largest |a| of the ride {nm['in_g']:.4g} g at {nm['time']:.4f} s)"
         else:
             k = int(np.argmax(np.abs(a)))
-            label = f"a [g] (largest sampled |a| {abs(a[k]):.4g} g at {h.t[k]:.3f} s)"
+            label = f"a [g] (largest |a| {abs(a[k]):.4g} g at {h.t[k]:.4f} s)"
         data = [h.t, a]
         series = [charts.x_series("t [s]"), charts.marked(charts.line(label, "#d62728"), [k])]
         self._set(self.node_chart, data, series, "Mass-point vertical acceleration [g] (eq. 4)",
                   charts.axes("t [s]", "a [g]"), charts.scales())  # fmt: skip
 
     def _set(self, chart, data, series, title, axes, scales, x_range=None, cursor=None) -> None:
+        data, series = thinned(data, series, x_range=x_range)
         with self.session.atomic():
             chart.draw(data, series, title=title, axes=axes, scales=scales, x_range=x_range, cursor=cursor)
 
@@ -300,6 +302,7 @@ class RidePanel(StudyView):
         else:
             header = columns(rp.system) + [f"a_grid{g} [g]" for g in (rp.prepared.modal.grids or [])]
             body = np.column_stack([table(rp.system, rp.history), rp.node_accelerations / rp.gravity])
+        body = envelope(body, rp.prepared.spec.history.every)  # the spec's decimation, as `sledyne ride --history`
         inputs = rp.inputs
         self.session.download(
             f"study{inputs.study_id}-case{inputs.case}-r{inputs.realization}-history.csv", csv_bytes(header, body)

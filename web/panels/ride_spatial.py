@@ -15,6 +15,7 @@ import numpy as np
 from solver.ride.kernel import W_RAIL, W_STATE
 from solver.ride.spatial.results import contact_names, history_columns, history_table, rigid_extremes
 from web import charts
+from web.history_charts import history_words
 
 STATE_WORDS = {
     "vertical": "−1 on top of the railhead · 0 free in the gap · +1 lip under the railhead",
@@ -60,28 +61,10 @@ def instants(rp) -> dict[str, float]:
 
 def status_words(rp) -> str:
     ens = rp.result.ensemble
-    return f"3-D ride (formulation: complete), {len(rp.history.t)} samples, h = {ens.step:.3g} s"
+    return f"3-D ride (formulation: complete), {history_words(len(rp.history.t))}, h = {ens.step:.3g} s"
 
 
 # ---- charts (each takes the Ride panel, the replay and the time cursor's sample)
-
-
-def with_peaks(t: np.ndarray, forces: np.ndarray, peaks: list[tuple[float, float]]):
-    """The sampled histories with each slipper's exact peak put in: (t', forces', index of each peak).
-
-    The history is sampled once per station; an impact's peak falls between samples, so a chart of
-    the samples alone would mark a point well below the peak the table states. Each peak (time,
-    signed force) becomes a sample of its own slipper's line; the other lines are interpolated there.
-    """
-    extra = np.array([tp for tp, _ in peaks], dtype=float)
-    t2 = np.union1d(t, extra)
-    out = np.column_stack([np.interp(t2, t, forces[:, s]) for s in range(forces.shape[1])])
-    index = []
-    for s, (tp, fp) in enumerate(peaks):
-        i = int(np.searchsorted(t2, tp))
-        out[i, s] = fp
-        index.append(i)
-    return t2, out, index
 
 
 def draw_forces(panel, rp, cursor: float) -> None:
@@ -95,19 +78,15 @@ def draw_forces(panel, rp, cursor: float) -> None:
     ):
         f = rp.result.slipper_forces(kind)
         columns = [[s.name for s in rp.system.slippers].index(n) for n in names]
-        cols = [ens.slipper_names.index(n) for n in names]
-        peaks = [(float(ens.peak_time(kind)[0, c]), float(ens.peak_signed(kind)[0, c])) for c in cols]
-        t, values, index = with_peaks(h.t, f[:, columns], peaks)
-        data, series = [t], [charts.x_series("t [s]")]
+        data, series = [h.t], [charts.x_series("t [s]")]
         for j, name in enumerate(names):
             top, when = peak(rp, kind, name)
-            data.append(values[:, j])
+            data.append(f[:, columns[j]])  # every step: its largest |F| is the peak, bit for bit
             label = f"{name} (peak |{symbol}| {top:,.0f} at {when:.4f} s)" if top > 0 else f"{name} (no {kind} contact)"
             line = charts.line(label, charts.color(name))
-            series.append(charts.marked(line, [index[j]]) if top > 0 else line)
+            series.append(charts.marked(line, [charts.nearest_index(h.t, when)]) if top > 0 else line)
         panel._set(chart, data, series,
-                   f"{kind.capitalize()} slipper forces {symbol} [{force}] ({sign}), peaks marked; sampled once per "
-                   "station, peaks exact",
+                   f"{kind.capitalize()} slipper forces {symbol} [{force}] ({sign}), peaks marked",
                    charts.axes("t [s]", f"{symbol} [{force}]"), charts.scales(), cursor=cursor)  # fmt: skip
 
 
@@ -191,7 +170,7 @@ def grid_labels(rp) -> list[str]:
 
 
 def largest_grid(rp) -> int:
-    """The grid whose sampled |a| is the ride's largest."""
+    """The grid whose |a| is the ride's largest (over every step)."""
     return int(np.linalg.norm(rp.grid_accelerations, axis=2).max(axis=0).argmax())
 
 
@@ -203,7 +182,7 @@ def draw_node(panel, rp, i: int, cursor: float) -> None:
     data = [h.t, a[:, 0], a[:, 1], a[:, 2], size]
     series = [charts.x_series("t [s]"), charts.line("a_x (elastic only) [g]", "#8c564b", width=1.0),
               charts.line("a_y [g]", "#1f77b4"), charts.line("a_z [g]", "#2ca02c"),
-              charts.marked(charts.line(f"|a| [g] (largest sampled {size[k]:.4g} g at {h.t[k]:.4f} s)", "#d62728"),
+              charts.marked(charts.line(f"|a| [g] (largest {size[k]:.4g} g at {h.t[k]:.4f} s)", "#d62728"),
                             [k])]  # fmt: skip
     panel._set(panel.node_chart, data, series,
                f"Grid {rp.system.grids[i]} acceleration [g], a = T η̈ (the downtrack acceleration of the sled excluded)",
@@ -249,7 +228,7 @@ def peaks_markdown(rp) -> str:
         "",
         f"Largest cg motion: {', '.join(words)}.",
         "",
-        f"Largest sampled grid acceleration: **{a[k]:.4g} g** at grid {rp.system.grids[i]}, t = {rp.history.t[k]:.4f} s.",
+        f"Largest grid acceleration: **{a[k]:.4g} g** at grid {rp.system.grids[i]}, t = {rp.history.t[k]:.4f} s.",
     ]
     return "\n".join(lines)
 
@@ -259,4 +238,4 @@ def export_table(rp) -> tuple[list[str], np.ndarray]:
     header = history_columns(rp.system) + [f"|a|_grid{g} [g]" for g in rp.system.grids]
     body = np.column_stack([history_table(rp.system, rp.history),
                             np.linalg.norm(rp.grid_accelerations, axis=2) / rp.gravity])  # fmt: skip
-    return header, body
+    return header, body  # at full rate: the panel decimates it as the spec asks

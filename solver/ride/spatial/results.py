@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.ride.decimate import envelope
 from solver.ride.history_csv import STATE_UNIT, write_table_csv
 from solver.ride.kernel import W_DAMPER, W_RAIL, W_SPRING, W_STATE, W_TOTAL
 from solver.ride.spatial.ride import PEAK_KINDS, SpatialEnsembleResult, SpatialHistory, rigid_summary
@@ -106,6 +107,8 @@ def history_columns(system: SpatialSystem) -> list[str]:
     for n in contact_names(system):
         cols += [f"{n}_spring [{F}]", f"{n}_damper [{F}]", f"{n}_force [{F}]", f"{n}_state [{STATE_UNIT}]",
                  f"{n}_rail [{L}]"]  # fmt: skip
+    for s in system.slippers:
+        cols += [f"{s.name}_vertical [{F}]", f"{s.name}_lateral [{F}]", f"{s.name}_resultant [{F}]"]
     return cols
 
 
@@ -114,12 +117,28 @@ def history_table(system: SpatialSystem, history: SpatialHistory) -> np.ndarray:
     per_contact = history.contacts[:, :, rows].reshape(len(history.t), -1)
     rb = rigid_summary(system, history.eta)
     U = dynamic_strain_energy(system, history.eta)
-    return np.column_stack([history.t, history.X, U, rb, history.eta, history.eta_dot, history.eta_ddot, per_contact])
+    vertical, lateral = slipper_forces(system, history, "vertical"), slipper_forces(system, history, "lateral")
+    per_slipper = np.stack([vertical, lateral, np.hypot(vertical, lateral)], axis=2).reshape(len(history.t), -1)
+    return np.column_stack(
+        [history.t, history.X, U, rb, history.eta, history.eta_dot, history.eta_ddot, per_contact, per_slipper]
+    )
 
 
-def write_history_csv(path: str | Path, system: SpatialSystem, history: SpatialHistory) -> int:
-    """Write the history (one row per sample, ``name [unit]`` header); returns the number of rows."""
-    return write_table_csv(path, history_columns(system), history_table(system, history))
+def slipper_forces(system: SpatialSystem, history: SpatialHistory, direction: str) -> np.ndarray:
+    """(samples, S) each slipper's total force in ``direction`` ('vertical' or 'lateral'): its
+    contacts summed in order from 0, as the ride's observer sums them (so the peaks agree bit for bit)."""
+    names = [s.name for s in system.slippers]
+    out = np.zeros((len(history.t), len(names)))
+    for c, contact in enumerate(system.contacts):
+        if contact.direction == direction:
+            out[:, names.index(contact.slipper)] += history.contacts[:, c, W_TOTAL]
+    return out
+
+
+def write_history_csv(path: str | Path, system: SpatialSystem, history: SpatialHistory, every: int = 1) -> int:
+    """Write the history (``name [unit]`` header), min–max decimated to buckets of ``every`` steps;
+    returns the number of rows."""
+    return write_table_csv(path, history_columns(system), envelope(history_table(system, history), every))
 
 
 @dataclass
@@ -143,12 +162,7 @@ class SpatialRide:
 
     def slipper_forces(self, direction: str) -> np.ndarray:
         """(samples, S) each slipper's total force in ``direction`` ('vertical' or 'lateral')."""
-        names = [s.name for s in self.system.slippers]
-        out = np.zeros((len(self.history.t), len(names)))
-        for c, contact in enumerate(self.system.contacts):
-            if contact.direction == direction:
-                out[:, names.index(contact.slipper)] += self.history.contacts[:, c, W_TOTAL]
-        return out
+        return slipper_forces(self.system, self.history, direction)
 
     def grid_displacements(self, sample: int) -> np.ndarray:
         """(n_grids, 6) every grid's basic displacement at a history sample (u = T η)."""
