@@ -10,6 +10,10 @@
   peak it is low by at most the documented 1 − cos(πf_n/fs), plus the same 1e-5.
 * A steady sine at resonance: ÿ = A·|H(f_n)| = A·Q·√(1 + 1/Q²), within 3e-4 (sampling ≤ 1.2e-4 at
   fs = 200 f_n, the straight-line input 0.8e-4, the start-up transient e^{−ζω·1 s} = e^{−31}).
+* The compiled kernel against ``scipy.signal.lfilter`` running the same recursion on the input with
+  its zero tail appended: within 1e-12 of each peak (the operations and their order are the same,
+  so the two agree bit for bit where scipy is built without FMA contraction, as its x86-64 wheels
+  are; the tolerance covers a build that contracts).
 """
 
 import math
@@ -17,6 +21,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
+import scipy.signal
 from scipy.integrate import solve_ivp
 
 from solver.environment.octaves import octave_frequencies
@@ -129,6 +134,24 @@ def test_a_stack_gives_each_history_its_own_spectrum():
             one = shock_response_spectrum(x[i, j], fs, fn)
             np.testing.assert_array_equal(stacked.positive[i, j], one.positive)
             np.testing.assert_array_equal(stacked.negative[i, j], one.negative)
+
+
+@pytest.mark.parametrize(("m", "residual", "threads"), [(60, True, None), (7, False, 1), (13, True, 3)])
+def test_kernel_gives_lfilter_peaks(m, residual, threads):
+    """Whole blocks of lanes and a partial one (m = 7, 13), with and without the tail, histories in
+    threads whose blocks are uneven (5 histories in 3 threads), a shock atop noise."""
+    fs = 24_000.0
+    rng = np.random.default_rng(11)
+    x = 5.0 * rng.standard_normal((5, 3000))
+    x[:, 1000:1264] += 40.0 * np.sin(np.pi * np.arange(264) / 264)
+    fn = octave_frequencies(40.0, 2400.0, 12)[:: 60 // m][:m]
+    r = shock_response_spectrum(x, fs, fn, q=Q, residual=residual, threads=threads)
+    b, a = smallwood_coefficients(fn, fs, Q)
+    padded = np.concatenate([x, np.zeros((5, r.residual_samples))], axis=-1)
+    for i in range(fn.size):
+        y = scipy.signal.lfilter(b[i], a[i], padded, axis=-1)
+        np.testing.assert_allclose(r.positive[:, i], y.max(axis=-1), rtol=1e-12, atol=0)
+        np.testing.assert_allclose(r.negative[:, i], -y.min(axis=-1), rtol=1e-12, atol=0)
 
 
 def test_coefficients_have_unit_static_gain():

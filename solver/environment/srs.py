@@ -21,18 +21,26 @@ the sampled peak of a sinusoid at f_n is low by up to 1 − cos(πf_n/fs), 4.9 %
 Residual: by default the input is followed by zeros for at least one period of the lowest f_n
 (the input ramps to zero over the first Δt of the tail), so the free decay after the input ends
 counts: the free response's largest positive and negative values fall within one period.
+
+Computation: ``srs_kernel``, compiled by numba, runs the recursion at all the natural frequencies
+side by side (SIMD lanes) and keeps only the peaks, with ``lfilter``'s operations in ``lfilter``'s
+order; a stack's histories run in threads.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.signal
+
+from solver.environment.srs_kernel import LANES, WORK_ROWS, srs_peaks
 
 NOTE_ABOVE = 10.0  # fs/f_n below this: the note on the between-samples peak
 REFUSE_ABOVE = 2.0  # fs/f_n at or below this: refused (the oscillator cannot be sampled)
+PAD = 32  # doubles (256 bytes) between two threads' work rows
 
 
 @dataclass(frozen=True)
@@ -85,37 +93,54 @@ def smallwood_coefficients(frequency, sample_rate: float, q: float = 10.0) -> tu
 
 
 def shock_response_spectrum(
-    values, sample_rate: float, frequency, q: float = 10.0, residual: bool = True, unit: str = "g"
+    values,
+    sample_rate: float,
+    frequency,
+    q: float = 10.0,
+    residual: bool = True,
+    unit: str = "g",
+    threads: int | None = None,
 ) -> ShockSpectrum:
-    """The SRS of ``values`` (n samples, or a stack (…, n)) at the natural frequencies ``frequency``."""
+    """The SRS of ``values`` (n samples, or a stack (…, n)) at the natural frequencies ``frequency``;
+    a stack's histories run in up to ``threads`` threads (default: one per CPU)."""
     x = np.asarray(values, dtype=float)
     fn = np.atleast_1d(np.asarray(frequency, dtype=float))
     notes = _check(x, sample_rate, fn, q)
     tail = math.ceil(sample_rate / fn.min()) if residual else 0
-    if tail:
-        x = np.concatenate([x, np.zeros((*x.shape[:-1], tail))], axis=-1)
     b, a = smallwood_coefficients(fn, sample_rate, q)
-    stack = x.reshape(-1, x.shape[-1])
-    positive, negative = _peaks(stack, b, a)
+    stack = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+    positive, negative = _peaks(stack, b, a, tail, threads)
     shape = (*x.shape[:-1], fn.size)
     return ShockSpectrum(
         fn, positive.reshape(shape), negative.reshape(shape), float(q), float(sample_rate), tail, unit, tuple(notes)
     )
 
 
-def _peaks(stack: np.ndarray, b: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """max ÿ and −min ÿ, each (h, m), of h histories at m natural frequencies.
+def _peaks(
+    stack: np.ndarray, b: np.ndarray, a: np.ndarray, tail: int, threads: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """max ÿ and −min ÿ, each (h, m), of h histories at m natural frequencies, the input followed
+    by ``tail`` zeros: the compiled kernel (``srs_kernel``), the histories cut into contiguous
+    blocks run in threads (the kernel releases the GIL)."""
+    h, m = stack.shape[0], b.shape[0]
+    coef = np.zeros((5, -(-m // LANES) * LANES))  # whole blocks of lanes; the padding stays at ÿ = 0
+    coef[:, :m] = b[:, 0], b[:, 1], b[:, 2], a[:, 1], a[:, 2]
+    positive, negative = np.empty((h, m)), np.empty((h, m))
+    workers = max(1, min(threads or os.cpu_count() or 1, h))
+    bounds = [h * w // workers for w in range(workers + 1)]
 
-    ``lfilter`` takes one coefficient set per call, so the loop runs over the natural frequencies
-    and each call filters every history (the coefficients are computed for all at once). Each
-    recursion is sequential, bound by the latency of its multiply-adds (≈ 7 ns a sample here).
-    """
-    positive = np.empty((stack.shape[0], b.shape[0]))
-    negative = np.empty((stack.shape[0], b.shape[0]))
-    for i in range(b.shape[0]):
-        y = scipy.signal.lfilter(b[i], a[i], stack, axis=-1)
-        positive[:, i] = y.max(axis=-1)
-        negative[:, i] = -y.min(axis=-1)
+    # one work row a thread, written every sample: rows PAD doubles apart, so that no two threads
+    # write one cache line (false sharing; adjacent-line prefetchers fetch 128-byte pairs)
+    work = np.empty((workers, WORK_ROWS * LANES + PAD))
+
+    def run(w: int) -> None:
+        srs_peaks(stack, tail, coef, work[w, :-PAD], positive, negative, bounds[w], bounds[w + 1])
+
+    if workers == 1:
+        run(0)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(run, range(workers)))  # list(): a kernel's exception is raised here
     return positive, negative
 
 
