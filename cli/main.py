@@ -27,6 +27,7 @@ COMMANDS = [
     "apikey",
     "psd",
     "srs",
+    "vtu",
 ]
 
 
