@@ -114,7 +114,7 @@ class DeformationPanel(Panel):
         u = rp.units
         disp = case.displacements[:, :3]
         magnitude = np.linalg.norm(disp, axis=1)
-        peak = float(magnitude.max())
+        peak = largest_displacement(case.displacements)  # the table's max |u| too
         scale = (float(self.exaggeration.value) / 100.0 * g.size / peak) if peak > 0 else 0.0
         deformed = g.xyz + scale * disp
         density = energy_density(case.element_energy, self.volumes)
@@ -255,6 +255,14 @@ def net_load(case, force: str) -> str:
     )
 
 
+def largest_displacement(displacements) -> float:
+    """max |u| over the grids, |u| the length of the grid's translation (ux, uy, uz): the one figure
+    the note ("Largest displacement") and the table ("max |u|") both give."""
+    if displacements is None:
+        return float("nan")
+    return float(np.linalg.norm(np.asarray(displacements)[:, :3], axis=1).max())
+
+
 def case_title(case) -> str:
     return f"peak at {case.slipper} (t = {case.time:.4f} s)"
 
@@ -266,6 +274,6 @@ def cases_markdown(cases: dict, units) -> str:
     ]
     for name in charts.slipper_order(cases):
         c = cases[name]
-        top = float(np.abs(c.displacements[:, :3]).max()) if c.displacements is not None else float("nan")
+        top = largest_displacement(c.displacements)
         lines.append(f"| peak at {name} | {c.time:.4f} | {c.strain_energy:.6g} | {top:.4g} |")
     return "\n".join(lines)
