@@ -10,6 +10,10 @@
   50 % overlap predict, √(1.056/K) (Welch 1967), within 10 % (the std of 499 bins is itself ±3 %).
 * A sine of amplitude A between bins: the band ±5 Δf around the line holds A²/2 within 1e-4 (the
   Hann window's leakage beyond 5 bins is below 1e-5).
+* A stack cut into blocks of histories run in threads: bit for bit ``scipy.signal.welch`` called
+  once on the whole stack, for a constant or no detrend (each history's estimate is computed
+  alone in either call); within 1e-13 for a linear one (scipy's one lstsq over all the segments
+  rounds each depending on the others: the single call differs from one history alone by ~2e-15).
 """
 
 import math
@@ -18,6 +22,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
+from solver.environment import psd as psd_module
 from solver.environment.octaves import octave_bands
 from solver.environment.psd import WelchSettings, acceleration_psd
 
@@ -104,6 +109,37 @@ def test_a_stack_is_one_psd_per_history():
     p = acceleration_psd(x, FS)
     assert p.density.shape == (3, p.frequency.size) and p.rms().shape == (3,)
     np.testing.assert_allclose(p.density[1], acceleration_psd(x[1], FS).density, rtol=1e-14)
+
+
+@pytest.mark.parametrize("block_samples", [2**20, 3 * 4000])  # one block a thread; blocks of 3 histories
+@pytest.mark.parametrize("threads", [1, 2, 3, 32])
+def test_threaded_stack_is_the_single_call_bit_for_bit(monkeypatch, threads, block_samples):
+    monkeypatch.setattr(psd_module, "BLOCK_SAMPLES", block_samples)
+    x = noise(2 * 7 * 4000).reshape(2, 7, 4000) + 0.2
+    for settings in (
+        WelchSettings(),
+        WelchSettings(resolution=3.0, overlap=0.25, window="hamming", detrend=False),
+        WelchSettings(resolution=3.0, overlap=0.25, window="hamming", detrend="linear"),
+    ):
+        p = acceleration_psd(x, FS, settings, threads=threads)
+        f, G = scipy.signal.welch(
+            x,
+            FS,
+            window=settings.window,
+            nperseg=p.segment_samples,
+            noverlap=p.overlap_samples,
+            detrend=settings.detrend,
+            axis=-1,
+        )
+        assert p.density.shape == G.shape == (2, 7, f.size)
+        np.testing.assert_array_equal(p.frequency, f)
+        if settings.detrend == "linear":
+            # scipy's linear detrend fits every segment of the call in one lstsq (LAPACK, many
+            # right-hand sides), whose rounding depends on the columns beside each one: the single
+            # call itself gives a history ~2e-15 apart from that history alone
+            np.testing.assert_allclose(p.density, G, rtol=1e-13, atol=0)
+        else:
+            np.testing.assert_array_equal(p.density, G)
 
 
 def test_octave_bands_are_base_two_and_contiguous():

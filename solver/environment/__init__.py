@@ -8,5 +8,6 @@ One concept per module (docs/environments.md):
 * ``levels`` — P50, P95/50 and the maximum over realizations, and a test spectrum's margin in dB;
 * ``records`` — a measured accelerometer CSV: one channel, uniform sampling, the unit in g.
 
-numpy and scipy only: other range tools embed these without the ride, the archive or a server.
+numpy, scipy and numba (the SRS kernel) only: other range tools embed these without the ride,
+the archive or a server.
 """

@@ -7,18 +7,29 @@ windowed and transformed; the K segment periodograms are averaged. With density 
 rectangle sum Σ G_k Δf is, per segment, the w²-weighted mean square of the detrended segment
 (Parseval), so the rms below integrates by that sum, not by the trapezoid: each bin stands for the
 band [f_k − Δf/2, f_k + Δf/2] (clipped to [0, fs/2]) and the bins tile [0, fs/2] exactly.
+
+Computation: a stack's histories are cut into contiguous blocks of at most ``BLOCK_SAMPLES``
+samples (and at least one block a thread), each block one ``scipy.signal.welch`` call, run in
+threads: welch's FFT and its numpy array work release the GIL. With a constant or no detrend
+each history's estimate does not depend on the others in its call, so the result is bit for bit
+the single call's; a linear detrend fits all of a call's segments in one lstsq, whose rounding
+depends on the others (~2e-15 relative, in the single call too). Small blocks also keep welch's
+segment and spectrum arrays in cache and bound its memory.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.signal
 
 DETRENDS = ("constant", "linear", False)
+BLOCK_SAMPLES = 2**20  # samples of a stack in one welch call (8 MB of input)
 
 
 @dataclass(frozen=True)
@@ -114,9 +125,14 @@ class AccelerationPsd:
 
 
 def acceleration_psd(
-    values, sample_rate: float, settings: WelchSettings = WelchSettings(), unit: str = "g"
+    values,
+    sample_rate: float,
+    settings: WelchSettings = WelchSettings(),
+    unit: str = "g",
+    threads: int | None = None,
 ) -> AccelerationPsd:
-    """G(f) of ``values`` (n samples, or a stack (…, n)) sampled at ``sample_rate`` Hz."""
+    """G(f) of ``values`` (n samples, or a stack (…, n)) sampled at ``sample_rate`` Hz; a stack's
+    histories run in blocks in up to ``threads`` threads (default: one per CPU)."""
     x = np.asarray(values, dtype=float)
     if x.shape[-1] < 2 or not np.all(np.isfinite(x)):
         raise ValueError("a PSD needs at least 2 finite samples")
@@ -124,23 +140,54 @@ def acceleration_psd(
         raise ValueError(f"sample rate must be a positive number of Hz, got {sample_rate!r}")
     n_seg, notes = _segment_samples(settings, sample_rate, x.shape[-1])
     n_over = min(round(settings.overlap * n_seg), n_seg - 1)
-    f, G = scipy.signal.welch(
-        x,
-        fs=sample_rate,
-        window=settings.window,
-        nperseg=n_seg,
-        noverlap=n_over,
-        detrend=settings.detrend,
-        return_onesided=True,
-        scaling="density",
-        axis=-1,
-    )
+    f, G = _welch(x, sample_rate, settings, n_seg, n_over, threads)
     averages = 1 + (x.shape[-1] - n_seg) // (n_seg - n_over)
     if averages < 8:
         notes.append(
             f"only {averages} segment(s) averaged: each PSD bin scatters by about ±{100 / math.sqrt(averages):.0f} %"
         )
     return AccelerationPsd(f, G, unit, float(sample_rate), n_seg, n_over, averages, settings, tuple(notes))
+
+
+def _welch(
+    x: np.ndarray, sample_rate: float, settings: WelchSettings, n_seg: int, n_over: int, threads: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``scipy.signal.welch`` of each history of ``x``, the stack cut into contiguous blocks of
+    histories run in threads; bit for bit the single call on the whole stack (but for a linear
+    detrend's rounding, ~2e-15)."""
+
+    def welch(block: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return scipy.signal.welch(
+            block,
+            fs=sample_rate,
+            window=settings.window,
+            nperseg=n_seg,
+            noverlap=n_over,
+            detrend=settings.detrend,
+            return_onesided=True,
+            scaling="density",
+            axis=-1,
+        )
+
+    stack = x.reshape(-1, x.shape[-1])
+    h = stack.shape[0]
+    workers = max(1, min(threads or os.cpu_count() or 1, h))
+    blocks = min(h, max(workers, -(-stack.size // BLOCK_SAMPLES)))
+    if blocks == 1:
+        return welch(x)
+    bounds = [h * b // blocks for b in range(blocks + 1)]
+    G = np.empty((h, n_seg // 2 + 1))  # the one-sided bins of a real record
+
+    def run(b: int) -> np.ndarray:
+        fb, G[bounds[b] : bounds[b + 1]] = welch(stack[bounds[b] : bounds[b + 1]])
+        return fb
+
+    if workers == 1:
+        freqs = [run(b) for b in range(blocks)]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            freqs = list(pool.map(run, range(blocks)))  # list(): a block's exception is raised here
+    return freqs[0], G.reshape(*x.shape[:-1], G.shape[-1])
 
 
 def _segment_samples(settings: WelchSettings, sample_rate: float, n: int) -> tuple[int, list[str]]:
