@@ -18,6 +18,7 @@ COMMANDS = [
     "profile",
     "ride",
     "system",
+    "environment",
     "study",
     "report",
     "export",

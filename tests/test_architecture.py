@@ -37,7 +37,7 @@ MAY_IMPORT = {
 }
 # Beyond the standard library, the solver uses numerics and input validation only (llvmlite is numba's
 # code generator, used for the explicit fused multiply-add).
-SOLVER_LIBRARIES = {"numpy", "scipy", "numba", "llvmlite", "pydantic", "yaml"}
+SOLVER_LIBRARIES = {"numpy", "scipy", "numba", "llvmlite", "pydantic", "yaml", "meshio"}  # meshio: VTU files
 # Web, queue and database libraries, and which packages must never import them.
 SERVICE_LIBRARIES = {
     "fastapi",
