@@ -8,9 +8,11 @@
   Python loop, timed at ``--baseline-frequencies`` natural frequencies and scaled to 60.
 * ensemble: ``--rides`` rides × 4 channels × 48,000 samples (synthetic: noise and a half-sine
   shock per channel, drawn in chunks of ``--chunk`` rides; drawing is not timed), the PSD (Welch,
-  the defaults: Hann, Δf = 5 Hz, 50 %) and the SRS as above of every history (histories in
-  ``--threads`` threads, default one per CPU), then P50, P95/50 and the maximum per channel over
-  the rides; target ≤ 10 s. Baseline: the same PSD with the previous (``lfilter``) SRS, timed on
+  the defaults: Hann, Δf = 5 Hz, 50 %) and the SRS as above of every history (each with its
+  histories in ``--threads`` threads, default one per CPU), then P50, P95/50 and the maximum per
+  channel over the rides; target ≤ 10 s. Baselines: the previous PSD (one ``scipy.signal.welch``
+  call on each chunk, single-threaded), timed on every chunk beside the threaded one and compared
+  with it bit for bit; and the previous PSD with the previous (``lfilter``) SRS, timed on
   ``--baseline-rides`` rides and scaled; its peaks are compared with the kernel's.
 
     python bench/environment.py [--rides 1000] [--threads N] [--json]
@@ -142,19 +144,35 @@ def time_single(repeat: int, baseline_frequencies: int) -> dict:
     }
 
 
+def single_call_psd(x: np.ndarray) -> np.ndarray:
+    """The previous PSD: one ``scipy.signal.welch`` call on the whole stack, one thread."""
+    s = WelchSettings()
+    n_seg = round(FS / s.resolution)
+    return scipy.signal.welch(
+        x, FS, window=s.window, nperseg=n_seg, noverlap=round(s.overlap * n_seg), detrend=s.detrend, axis=-1
+    )[1]
+
+
 def time_ensemble(rides: int, chunk: int, baseline_rides: int, threads: int | None) -> dict:
-    psd_s = srs_s = draw_s = 0.0
+    psd_s = srs_s = draw_s = old_psd_all = 0.0
+    psd_identical = True
     cpu0 = time.process_time()
     densities, maximax = [], []
     for first in range(0, rides, chunk):
         t = time.perf_counter()
         x = ride_histories(min(chunk, rides - first), seed=1000 + first)
         t1 = time.perf_counter()
-        psd = acceleration_psd(x, FS, WelchSettings())
+        psd = acceleration_psd(x, FS, WelchSettings(), threads=threads)
         t2 = time.perf_counter()
         srs = shock_response_spectrum(x, FS, FN, Q, threads=threads)
         t3 = time.perf_counter()
         draw_s, psd_s, srs_s = draw_s + t1 - t, psd_s + t2 - t1, srs_s + t3 - t2
+        cpu_timed = time.process_time()
+        t = time.perf_counter()
+        old = single_call_psd(x)  # the baseline: not in the total nor in its CPU time
+        old_psd_all += time.perf_counter() - t
+        cpu0 += time.process_time() - cpu_timed
+        psd_identical = psd_identical and np.array_equal(old, psd.density)
         densities.append(psd.density)
         maximax.append(srs.maximax)
     t = time.perf_counter()
@@ -167,7 +185,7 @@ def time_ensemble(rides: int, chunk: int, baseline_rides: int, threads: int | No
     total = psd_s + srs_s + levels_s
     x = ride_histories(baseline_rides, seed=7)
     t = time.perf_counter()
-    acceleration_psd(x, FS, WelchSettings())
+    single_call_psd(x)
     t1 = time.perf_counter()
     positive, negative = lfilter_srs(x)
     t2 = time.perf_counter()
@@ -178,6 +196,10 @@ def time_ensemble(rides: int, chunk: int, baseline_rides: int, threads: int | No
         "histories": rides * CHANNELS,
         "seconds": total,
         "psd_seconds": psd_s,
+        "psd_single_call_seconds": old_psd_all,
+        "psd_speedup_over_single_call": old_psd_all / psd_s,
+        "psd_identical_to_single_call": psd_identical,
+        "seconds_with_single_call_psd": total - psd_s + old_psd_all,
         "srs_seconds": srs_s,
         "levels_seconds": levels_s,
         "drawing_seconds_untimed": draw_s,
@@ -207,7 +229,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rides", type=int, default=1000)
     ap.add_argument("--chunk", type=int, default=10, help="rides drawn and processed at once")
-    ap.add_argument("--threads", type=int, default=None, help="SRS threads (default: one per CPU)")
+    ap.add_argument("--threads", type=int, default=None, help="PSD and SRS threads (default: one per CPU)")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--baseline-frequencies", type=int, default=2)
     ap.add_argument("--baseline-rides", type=int, default=5)
@@ -229,8 +251,10 @@ def main(argv=None) -> int:
     ens = time_ensemble(args.rides, args.chunk, args.baseline_rides, args.threads)
     print(
         f"ensemble: {args.rides} rides x {CHANNELS} channels x {SAMPLES} samples: {ens['seconds']:.1f} s "
-        f"(PSD {ens['psd_seconds']:.1f} s, SRS {ens['srs_seconds']:.2f} s in {ens['threads']} threads, levels {ens['levels_seconds']:.2f} s; "
+        f"(PSD {ens['psd_seconds']:.2f} s, SRS {ens['srs_seconds']:.2f} s, both in {ens['threads']} threads, levels {ens['levels_seconds']:.2f} s; "
         f"cpu {ens['cpu_seconds']:.1f} s; target 10 s for 1000 rides: {_verdict(ens)}); "
+        f"with the single-call PSD {ens['seconds_with_single_call_psd']:.1f} s (PSD {ens['psd_single_call_seconds']:.2f} s "
+        f"-> x{ens['psd_speedup_over_single_call']:.2f}, {'identical' if ens['psd_identical_to_single_call'] else 'DIFFERENT'}); "
         f"with the lfilter SRS {ens['lfilter_seconds_scaled']:.1f} s (SRS {ens['lfilter_srs_seconds_scaled']:.1f} s, scaled from "
         f"{args.baseline_rides} rides) -> x{ens['speedup_over_lfilter']:.1f}, SRS x{ens['srs_speedup_over_lfilter']:.0f} "
         f"(peaks within {ens['max_relative_difference_to_lfilter']:.1e})",
