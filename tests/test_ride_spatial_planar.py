@@ -19,7 +19,9 @@ its own plane — on four vertical slippers at two stations, left and right alik
 - **Against the full FE model** on grounded CELAS springs (the FE modal solver, no reduction): with
   every fixed-interface mode of the out-of-plane motion retained (18) the reduction is exact, and
   the complete formulation gives every sprung frequency, the planar one exactly the symmetric ones.
-- **One spec** in both formulations (``prepare_ride``): the same Appendix A dashpots and roots.
+- **One spec** in both formulations (``prepare_ride``): the same Appendix A dashpots and roots; with
+  the masses raised, each formulation's dashpots are eqs. (20)-(23) with its own pitch inertia (below),
+  the cg the mass matrix's (CONM2 offsets included).
 - **Mass above the slipper plane** (the same masses as CONM2s offset upward, a near-rigid frame):
   a rigid pitch moves a point at height z fore-aft by (z − z_cg)θ about the cg, which eq. (10)
   leaves out. The downtrack motion is prescribed and the slippers have no fore-aft stiffness, so the
@@ -41,6 +43,7 @@ from solver.fe.modal import solve_modes
 from solver.fe.modal_model import build_modal_model
 from solver.fe.model import Bar, BarProperty, ConcentratedMass, Grid, Material, Spring, StructuralModel
 from solver.rail.profile import RailProfile
+from solver.ride.damping import appendix_a
 from solver.ride.driver import ride as planar_ride
 from solver.ride.equations import build_system
 from solver.ride.formulation import prepare_ride
@@ -283,13 +286,10 @@ def test_mass_above_the_slipper_plane_changes_pitch_by_the_fore_aft_inertia_alon
         assert fore_aft < 1e-12 * vertical
 
 
-def test_the_same_spec_in_both_formulations(tmp_path):
-    """One spec in the slipper plane, ``formulation: thesis`` and ``complete`` (Appendix A dashpots,
-    8 modes): the same dashpots (the complete one's from the reduced sled's rigid mass and pitch
-    inertia, the planar one's from eq. (10)) and the planar roots among the complete ones (what
-    ``sledyne system`` prints)."""
-    (tmp_path / "frame.json").write_text(frame().model_dump_json())
-    spec = {
+def one_spec(tmp_path, model) -> dict:
+    """A spec of ``model`` with Appendix A dashpots (ξ = 0.03 in bounce and pitch, the defaults), 8 modes."""
+    (tmp_path / "frame.json").write_text(model.model_dump_json())
+    return {
         "model": "frame.json",
         "modes": 8,
         "slippers": {"grids": SLIPPERS, "stiffness": K_SLIPPER, "gap": 0.125},
@@ -297,12 +297,76 @@ def test_the_same_spec_in_both_formulations(tmp_path):
         "duration": 0.01,
         "profile": {"kind": "psd", "fra_class": 6, "seed": 14},
     }
+
+
+def appendix_a_dashpot(inertia: float) -> float:
+    """Eqs. (20)-(23) for the frame: every slipper's c_s (k and ℓ alike fore and aft, so one value)."""
+    m = 2 * MASSES.sum()
+    x_cg = 2 * (MASSES * STATIONS).sum() / m
+    x = {n: STATIONS[(g - 1) % len(STATIONS)] for n, g in SLIPPERS.items()}
+    coef = appendix_a(mass=m, inertia=inertia, k_forward=K_SLIPPER, k_aft=K_SLIPPER,
+                      lever_forward=x["F1"] - x_cg, lever_aft=x_cg - x["A1"])  # fmt: skip
+    assert coef.forward == coef.aft
+    return coef.forward
+
+
+def dashpots(tmp_path, model) -> tuple[dict, dict, object, object]:
+    spec = one_spec(tmp_path, model)
     flat = prepare_ride({**spec, "formulation": "thesis"}, tmp_path).system
     full = prepare_ride({**spec, "formulation": "complete"}, tmp_path).system
-    c_planar = {s.name: s.damping for s in flat.slippers}
-    c_complete = {c.slipper: c.damping for c in full.contacts}
+    return {s.name: s.damping for s in flat.slippers}, {c.slipper: c.damping for c in full.contacts}, flat, full
+
+
+def test_the_same_spec_in_both_formulations(tmp_path):
+    """One spec in the slipper plane, ``formulation: thesis`` and ``complete`` (Appendix A dashpots,
+    8 modes): the same dashpots (the complete one's from the reduced sled's rigid mass and pitch
+    inertia, the planar one's from eq. (10)), eqs. (20)-(23) with Σm(x − x_cg)², and the planar
+    roots among the complete ones (what ``sledyne system`` prints)."""
+    c_planar, c_complete, flat, full = dashpots(tmp_path, frame())
     np.testing.assert_allclose([c_complete[n] for n in SLIPPERS], [c_planar[n] for n in SLIPPERS], rtol=1e-12)
+    vertical = 2 * (MASSES * (STATIONS - 2 * (MASSES * STATIONS).sum() / (2 * MASSES.sum())) ** 2).sum()
+    np.testing.assert_allclose(list(c_planar.values()), appendix_a_dashpot(vertical), rtol=1e-12)
     roots = complete_roots(full)[0]
     expected = planar_roots(flat, coupled_modes(flat))
     matched = [np.argmin(np.abs(roots[:, 0] - f)) for f in expected[:, 0]]
     np.testing.assert_allclose(roots[matched], expected, rtol=1e-10)  # frequencies and damping ratios
+
+
+@pytest.mark.parametrize("shape", list(HEIGHTS))
+def test_appendix_a_on_raised_masses_uses_each_formulations_pitch_inertia(tmp_path, shape):
+    """The same spec with the masses raised (the frame as it is, E = 10⁷ psi: a rigid pitch's
+    inertia does not depend on the frame's stiffness): the thesis dashpots are eqs. (20)-(23) with
+    eq. (10)'s Σm(x − x_cg)², the complete ones with the inertia of the pitch the complete ride has,
+    about the cg with fore-aft prescribed, Σm[(x − x_cg)² + (z − z_cg)²]. The cg is the mass matrix's,
+    CONM2 offsets included: about the slipper line (the grids' lumped-mass centre, z = 0), as before
+    the fix, the rising sled's inertia was 18221.19 for 17507.54 and c 84.548 for 83.760 lbf·s/in."""
+    heights = HEIGHTS[shape]
+    m = 2 * MASSES.sum()
+    x_cg, z_cg = 2 * (MASSES * STATIONS).sum() / m, 2 * (MASSES * heights).sum() / m
+    vertical = 2 * (MASSES * (STATIONS - x_cg) ** 2).sum()
+    about_cg = vertical + 2 * (MASSES * (heights - z_cg) ** 2).sum()
+    about_slipper_line = vertical + 2 * (MASSES * heights**2).sum()
+    c_planar, c_complete, _, _ = dashpots(tmp_path, frame(MODULUS, heights))
+    np.testing.assert_allclose(list(c_planar.values()), appendix_a_dashpot(vertical), rtol=1e-12)
+    np.testing.assert_allclose(list(c_complete.values()), appendix_a_dashpot(about_cg), rtol=1e-12)
+    wrong = appendix_a_dashpot(about_slipper_line)
+    assert abs(wrong / appendix_a_dashpot(about_cg) - 1) > 5e-3  # the test tells the two apart
+    if shape == "rising":
+        np.testing.assert_allclose([about_slipper_line, about_cg], [18221.185714285714, 17507.537142857143], rtol=1e-12)
+        np.testing.assert_allclose([wrong, c_complete["F1"]], [84.548, 83.760], atol=5e-4)
+    else:  # all at one height: the complete ride pitches as the thesis's
+        np.testing.assert_allclose(list(c_complete.values()), list(c_planar.values()), rtol=1e-12)
+
+
+@pytest.mark.parametrize("modulus", [MODULUS, 1e12, 1e14])
+def test_free_sway_and_yaw_stay_free_on_a_stiff_frame(modulus):
+    """No slipper is lateral, so sway and yaw are free: at 0 Hz, named so, whatever the frame's
+    stiffness. Their ω² in TᵀKT is round-off of the in-plane stiffness (I2 = 2500 I1), which no
+    retained mode carries: 2·10⁻¹² to 2·10⁻¹¹ of the largest root, which the former test
+    (ω² ≤ 10⁻¹² of it) took for sway and yaw roots at 0.0003 Hz (E = 10⁷) up to 0.5-0.8 Hz (10¹⁴)."""
+    model = frame(modulus, HEIGHTS["rising"])
+    modes = linearize(complete(model, 3)).modes
+    free = [m for m in modes if m.frequency_hz == 0.0]
+    assert [m.kind for m in free] == ["sway", "yaw"]
+    assert all(m.damping_ratio is None for m in free)
+    assert min(m.frequency_hz for m in modes[2:]) > 30.0  # the lowest sprung root: 38.8 Hz (E = 10⁷) or bounce

@@ -9,6 +9,8 @@ from the masses and spring positions alone, in (y, z, roll, pitch, yaw) about th
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -132,3 +134,29 @@ def test_without_lateral_slippers_sway_and_yaw_are_free_coordinates():
     assert "rigid x" not in system.coordinates  # fore-aft is prescribed
     free = [m for m in linearize(system).modes if m.frequency_hz == 0.0]
     assert sorted(m.kind for m in free) == ["sway", "yaw"]
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-10, 1e-6])
+def test_free_coordinates_are_told_by_geometry_not_by_the_size_of_their_stiffness(noise):
+    """A free coordinate is a rigid motion no contact moves. Its ω² in TᵀKT is round-off of the full
+    model's stiffness, which can exceed any fixed fraction of the largest root (2·10⁻¹¹ on the ladder
+    frame of ``test_ride_spatial_planar``): here sway and yaw are given ω² = 10⁻¹⁰ of it and stay free
+    at 0 Hz, the sprung roots unchanged. 10⁻⁶ of it is no round-off (a sled held sideways by the
+    ground): then they are roots at that frequency, named sway and yaw."""
+    system = build_spatial_system(rigid_sled(ASYMMETRIC), slippers(ASYMMETRIC, lateral=False), n_modes=3)
+    base = linearize(system)
+    top = float(np.abs(sla.eigh(system.stiffness, system.mass, eigvals_only=True)).max())
+    stiffness = system.stiffness.copy()
+    for name in ("rigid y", "rigid rz"):
+        i = system.coordinates.index(name)
+        stiffness[i, i] += noise * top * system.mass[i, i]
+    lin = linearize(dataclasses.replace(system, stiffness=stiffness))
+    sprung = [m.frequency_hz for m in base.modes if m.frequency_hz > 0]
+    if noise <= 1e-10:
+        assert [(m.kind, m.frequency_hz) for m in lin.modes[:2]] == [("sway", 0.0), ("yaw", 0.0)]
+        np.testing.assert_allclose([m.frequency_hz for m in lin.modes[2:]], sprung, rtol=1e-9)
+    else:
+        assert not [m for m in lin.modes if m.frequency_hz == 0.0]
+        held = [m for m in lin.modes if m.kind in ("sway", "yaw")]
+        assert sorted(m.kind for m in held) == ["sway", "yaw"]
+        np.testing.assert_allclose([m.frequency_hz for m in held], np.sqrt(noise * top) / (2 * np.pi), rtol=1e-6)

@@ -242,10 +242,45 @@ def _rigid_supports(rigid_interior: np.ndarray) -> np.ndarray:
 
 def rigid_motions(model: StructuralModel, system: AssembledSystem) -> np.ndarray:
     """(n_dof, 6) displacement-system components of unit translations x, y, z and unit rotations
-    about axes through the centre of mass (from the lumped translational masses)."""
+    about axes through the centre of mass (``mass_centre``: from the assembled mass matrix)."""
+    return system.from_basic(_rigid_basic(model.xyz, mass_centre(model, system)))
+
+
+def mass_centre(model: StructuralModel, system: AssembledSystem) -> np.ndarray:
+    """The centre of mass from the assembled mass matrix, as NASTRAN's grid point weight generator.
+
+    With D the six rigid motions about the origin (unit translations, then unit rotations about
+    basic x, y, z), M0 = Dᵀ M D holds every mass the matrix has, CONM2 offsets and coupled mass
+    included. A translation t against a rotation r is M0[t, r] = m_t (e_t × e_r)·c_t, so the mass
+    moving in t has its centre c_t across t: x_y = M0[y, rz]/m_y, z_y = −M0[y, rx]/m_y,
+    y_x = −M0[x, rz]/m_x, z_x = M0[x, ry]/m_x, x_z = −M0[z, ry]/m_z, y_z = M0[z, rx]/m_z. GPWG prints
+    these per direction; with the same mass in every direction (every element here) they are one
+    point, else each coordinate is the mass-weighted mean of its two values. A coordinate no
+    translational mass fixes is the grids' mean (a model without mass: its geometric centre).
+
+    Displacements in displacement systems: D_cd = Λᵀ D_basic (Λ is orthogonal grid by grid), so M0
+    is in basic axes whatever the grids' CD."""
     xyz = model.xyz
-    m = system.mass_diagonal_basic.reshape(-1, 6)[:, 0]
-    centre = (m[:, None] * xyz).sum(axis=0) / m.sum() if m.sum() > 0 else xyz.mean(axis=0)
+    D = system.from_basic(_rigid_basic(xyz, np.zeros(3)))
+    M0 = D.T @ np.asarray(system.M @ D)
+    centre = xyz.mean(axis=0) if len(xyz) else np.zeros(3)
+    mass = np.diag(M0)[:3]
+    for k in range(3):
+        weight = moment = 0.0
+        for t in range(3):
+            if t == k or not mass[t] > 0:
+                continue
+            r = 3 - k - t  # e_t × e_r = ±e_k
+            sign = float(np.cross(np.eye(3)[t], np.eye(3)[r])[k])
+            weight += mass[t]
+            moment += sign * M0[t, 3 + r]
+        if weight > 0:
+            centre[k] = moment / weight
+    return centre
+
+
+def _rigid_basic(xyz: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(n_grids·6, 6) basic components of unit x, y, z translations and rotations about ``centre``."""
     r = xyz - centre
     G = np.zeros((len(xyz), 6, 6))
     for a in range(3):
@@ -254,7 +289,7 @@ def rigid_motions(model: StructuralModel, system: AssembledSystem) -> np.ndarray
         axis[a] = 1.0
         G[:, :3, 3 + a] = np.cross(axis, r)
         G[:, 3 + a, 3 + a] = 1.0
-    return system.from_basic(G.reshape(-1, 6))
+    return G.reshape(-1, 6)
 
 
 def _aligned_rigid(model, system: AssembledSystem, rigid_cd: np.ndarray) -> tuple[np.ndarray, list[str]]:

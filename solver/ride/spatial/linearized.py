@@ -23,7 +23,8 @@ from solver.ride.spatial.system import SpatialSystem
 DEFAULT_FIXTURE_SPACING = 52.0  # in: rail fixtures (tie-downs) every 52 in at Holloman-type tracks
 RIGID_KINDS = {"x": "surge", "y": "sway", "z": "bounce", "rx": "roll", "ry": "pitch", "rz": "yaw"}
 RIGID_NAMES = tuple(RIGID_KINDS)
-FREE = 1e-12  # ω² below this × the largest is a free (unsprung) rigid coordinate
+UNTOUCHED = 1e-9  # rigid motions (mass-normalized) moving the contacts less than this × the most: not held
+FREE = 1e-8  # … and whose ω² is below this × the largest root (round-off of TᵀKT: 2·10⁻¹¹ measured) are free
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,7 @@ def linearize(system: SpatialSystem, fixture_spacing: float = DEFAULT_FIXTURE_SP
     C, K = engaged_matrices(system)
     M = system.mass
     n = system.n_dof
-    free = _free_shapes(K, M)
+    free = _free_shapes(system, K, M)
     modes = [_mode(system, 0.0, None, shape, fixture_spacing) for shape in free.T]
     if len(modes) == 1 and (axis := _rotation_kind(system, free[:, 0])):
         modes[0] = dataclasses.replace(modes[0], kind=axis)
@@ -98,10 +99,57 @@ def _rotation_kind(system: SpatialSystem, shape: np.ndarray) -> str | None:
     return RIGID_KINDS[RIGID_NAMES[3 + int(np.argmax(np.abs(r)))]]
 
 
-def _free_shapes(K: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """M-orthonormal shapes with no stiffness at all, every contact engaged (columns)."""
-    lam, vec = sla.eigh(K, M)
-    return vec[:, np.abs(lam) <= FREE * np.abs(lam).max()]
+def _free_shapes(system: SpatialSystem, K: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """M-orthonormal shapes with no stiffness at all, every contact engaged (columns).
+
+    A free coordinate is a rigid motion of the sled that no contact displaces, and that is decided
+    on geometry — the rigid motions (``rigid_coordinates``) against the contact rows B — not on the
+    size of ω². A rigid motion's ω² in K_r = TᵀKT is round-off of the full model's stiffness, which
+    the reduced model need not contain: on a ladder frame whose in-plane stiffness no retained mode
+    carries, free sway and yaw came out at 2·10⁻¹² to 2·10⁻¹¹ of the largest root (0.06 to 0.8 Hz for
+    E = 10¹² to 10¹⁴), beating the old test ω² ≤ 10⁻¹² × the largest, while a stiff sled's lowest
+    sprung root sinks to 7·10⁻¹¹ of it (roll of the near-rigid sled of ``test_ride_spatial_system``
+    at E = 10¹⁶): no fraction of the largest root separates the two on every sled. ω² is checked
+    only loosely (``FREE``), so that a sled held to the ground elsewhere is not called free.
+    Named motions (sway, bounce, roll, pitch, yaw about the cg) that are free are taken as they are,
+    M-orthogonalized in that order; free combinations of them (roll about a monorail's railhead) follow."""
+    R = system.rigid_coordinates[:, 1:]  # fore-aft is prescribed: not a coordinate
+    mass = np.einsum("ia,ij,ja->a", R, M, R)
+    named = np.flatnonzero(mass > 1e-9 * max(mass.max(initial=0.0), 1e-300))
+    if named.size == 0:
+        return np.zeros((system.n_dof, 0))
+    W = R[:, named] / np.sqrt(mass[named])  # mass-normalized: B W is each motion's contact displacements
+    BW = system.contact_matrix() @ W
+    moved = np.linalg.norm(BW, axis=0)
+    untouched = UNTOUCHED * max(moved.max(initial=0.0), 1e-300)
+    _, sv, vt = np.linalg.svd(BW)
+    null = vt[int(np.sum(sv > untouched)) :].T  # the combinations of W that no contact moves
+    if null.shape[1] == 0:
+        return np.zeros((system.n_dof, 0))
+    span = W @ null
+    span = span @ _inverse_sqrt(span.T @ M @ span)  # M-orthonormal
+    chosen = []
+    for a in np.flatnonzero(moved <= untouched):  # free named motions first
+        shape = span @ (span.T @ (M @ W[:, a]))
+        for c in chosen:
+            shape = shape - c * float(c @ (M @ shape))
+        size = float(shape @ (M @ shape))
+        if size > 1e-6:
+            chosen.append(shape / np.sqrt(size))
+    rest = span
+    for c in chosen:
+        rest = rest - np.outer(c, c @ (M @ rest))
+    lam, vec = np.linalg.eigh(rest.T @ M @ rest)
+    chosen += [rest @ vec[:, k] / np.sqrt(lam[k]) for k in np.flatnonzero(lam > 1e-6)]
+    free = np.column_stack(chosen)
+    top = float(np.abs(sla.eigh(K, M, eigvals_only=True)).max())
+    stiff = np.einsum("ia,ij,ja->a", free, K, free)
+    return free[:, np.abs(stiff) <= FREE * top]
+
+
+def _inverse_sqrt(G: np.ndarray) -> np.ndarray:
+    lam, vec = np.linalg.eigh(G)
+    return vec / np.sqrt(lam)
 
 
 def _mode(system, frequency_hz, ratio, shape, spacing) -> LinearizedMode:

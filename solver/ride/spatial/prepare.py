@@ -21,7 +21,15 @@ from solver.rail.profile import RAIL_OF_SLIPPER, RailProfile
 from solver.ride.damping import appendix_a
 from solver.ride.equations import Velocity
 from solver.ride.errors import RideInputError
-from solver.ride.spatial.system import LEFT_RAIL, MONORAIL, RIGHT_RAIL, SlipperLaw, SpatialSystem, spatial_system
+from solver.ride.spatial.system import (
+    FORE_AFT,
+    LEFT_RAIL,
+    MONORAIL,
+    RIGHT_RAIL,
+    SlipperLaw,
+    SpatialSystem,
+    spatial_system,
+)
 from solver.ride.spec import CoefficientDampingSpec, RideSpec, spec_profile, spec_velocity
 from solver.units import unit_system
 
@@ -289,10 +297,10 @@ def _vertical_damping(spec: RideSpec, laws: list[SlipperLaw], cb, stations: dict
         raise RideInputError(
             "slippers.damping", "Appendix A needs slippers ahead of and behind the cg; give coefficients"
         )
-    M, R = cb.mass, cb.rigid_coordinates
+    M, R = cb.mass, _ride_rigid(cb)
     coef = appendix_a(
         mass=float(R[:, 2] @ M @ R[:, 2]),
-        inertia=float(R[:, 4] @ M @ R[:, 4]),
+        inertia=float(R[:, 4] @ M @ R[:, 4]),  # Σm[(x − x_cg)² + (z − z_cg)²] (+ rotary), as the ride pitches
         k_forward=float(np.mean([s.vertical_stiffness for s in fwd])),
         k_aft=float(np.mean([s.vertical_stiffness for s in aft])),
         lever_forward=float(np.mean([stations[s.name] for s in fwd])) - x_cg,
@@ -301,6 +309,20 @@ def _vertical_damping(spec: RideSpec, laws: list[SlipperLaw], cb, stations: dict
         xi_pitch=d.pitch_ratio,
     )
     return {s.name: coef.forward if forward[s.name] else coef.aft for s in laws}
+
+
+def _ride_rigid(cb) -> np.ndarray:
+    """``cb.rigid_coordinates`` in the coordinates the ride integrates: the fore-aft rigid coordinate
+    (prescribed, ``spatial_system``) set to zero. Its motion is mass-orthogonal to the others, so a
+    rigid rotation keeps its fore-aft part only through the other coordinates: a unit pitch is the
+    pitch about the height of the cg of the mass moving fore-aft, whatever point the rotation was
+    written about (the slipper line's inertia Σm[(x − x_cg)² + z²] would be the sled held fore-aft)."""
+    R = np.array(cb.rigid_coordinates, float)
+    names = iter(cb.rigid_motions)
+    for j, rigid in enumerate(cb.rigid):
+        if rigid and next(names) == FORE_AFT:
+            R[cb.n_boundary + j] = 0.0
+    return R
 
 
 def _x_cg(cb, stations: dict[str, float]) -> float:
