@@ -19,7 +19,7 @@ from fastapi.routing import APIRoute
 from api import problems, tables
 from api.deps import _VerifiedKeys
 from api.queue import make_client
-from api.routes import health, jobs, models, results, runs, studies
+from api.routes import environments, health, jobs, models, results, runs, studies
 from api.settings import API_PREFIX, ApiSettings
 from archive.store import Archive
 
@@ -59,7 +59,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     app.state.celery = make_client(settings)
     app.state.verified_keys = _VerifiedKeys()
     problems.install(app)
-    for module in (health, models, studies, jobs, results, runs):
+    for module in (health, models, studies, jobs, results, environments, runs):
         app.include_router(module.router, prefix=API_PREFIX)
     app.openapi = lambda: _openapi(app)
     return app

@@ -8,6 +8,7 @@ read the same ``SLEDYNE_*`` variables share one archive and one broker.
     SLEDYNE_MAX_CASES             10000     cases one study may expand to (422 beyond)
     SLEDYNE_MAX_RUNS              100000    chunks one study may plan (422 beyond)
     SLEDYNE_MAX_HISTORY_SAMPLES   2000000   samples one history may hold (422 beyond)
+    SLEDYNE_MAX_ENVIRONMENT_RIDES 256       realizations one case's environment re-rides (422 beyond)
 """
 
 from __future__ import annotations
@@ -26,3 +27,4 @@ class ApiSettings(QueueSettings):
     max_cases: int = Field(10_000, ge=1)
     max_runs: int = Field(100_000, ge=1)
     max_history_samples: int = Field(2_000_000, ge=1)
+    max_environment_rides: int = Field(256, ge=1)

@@ -71,3 +71,13 @@ def replay(document: dict, entropy: int, spawn: int, *, history_every: int, base
 
     result = ride(prepared.system, prepared.profile, history_every=history_every, **prepared.ride_kwargs())
     return Replayed(prepared, result)
+
+
+def prepare_realizations(document: dict, entropy: int, first_spawn: int, count: int, base_dir: str | Path = "."):
+    """The case's ride prepared for ``count`` consecutive realizations from spawn key ``first_spawn``
+    (a study chunk's): realization i has the rails ``replay(document, entropy, first_spawn + i)`` rides."""
+    from solver.ride.formulation import prepare_ride
+    from solver.ride.spec import RideSpec
+
+    spec = RideSpec.model_validate(dict(document, realizations=count, seed=entropy))
+    return prepare_ride(spec, base_dir, first_realization=first_spawn)

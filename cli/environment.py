@@ -59,7 +59,7 @@ def channels_from(grids: str, directions: str):
 def run(args) -> int:
     from cli.ride import load_spec
     from solver.environment.psd import WelchSettings
-    from solver.ride.environments import EnvironmentSettings, ride_environments
+    from solver.ride.environments import EnvironmentSettings, environment_summary, ride_environments
     from solver.ride.errors import RideDivergenceError, RideInputError
     from solver.ride.formulation import prepare_ride
 
@@ -74,7 +74,7 @@ def run(args) -> int:
         test = _test(args, env, settings) if args.test else None
     except (RideInputError, RideDivergenceError, ValueError) as exc:
         raise UserError(str(exc)) from None
-    summary = report(env, prepared.notes) | {"elapsed_s": time.perf_counter() - t0}
+    summary = environment_summary(env, prepared.notes) | {"elapsed_s": time.perf_counter() - t0}
     if test is not None:
         summary["test"] = test
     if args.out:
@@ -112,39 +112,6 @@ def _test(args, env, settings) -> dict:
         "srs_frequency_hz": cmp.spectra.srs_frequency, "srs_maximax": cmp.spectra.srs_maximax,
         "psd_frequency_hz": cmp.spectra.psd_frequency, "psd": cmp.spectra.psd, "notes": notes + list(cmp.spectra.notes),
     }  # fmt: skip
-
-
-def _stats(values: np.ndarray) -> dict:
-    """P50 (median), P95/50 and the maximum of a per-realization figure (over the ensemble)."""
-    from solver.environment.levels import tolerance_limit
-
-    out = {"median": float(np.median(values)), "max": float(values.max())}
-    if len(values) > 1 and np.all(values > 0):
-        out["p95_50"] = float(tolerance_limit(values[:, None])[0])
-    return out
-
-
-def report(env, spec_notes) -> dict:
-    """The environments as JSON-able data: settings, and per channel its figures and levels."""
-    s = env.spectra
-    out = {"sample_rate_hz": env.sample_rate, "realizations": env.realizations, "unit": "g",
-           "settings": s.settings, "bands": [{"lo_hz": b.lo, "centre_hz": b.centre, "hi_hz": b.hi} for b in s.bands],
-           "psd_frequency_hz": s.psd_frequency, "srs_frequency_hz": s.srs_frequency, "channels": {}}  # fmt: skip
-    levels = {q: env.levels(q) for q in ("psd", "srs", "band_rms")} if len(env.realizations) > 1 else None
-    for c, ch in enumerate(env.channels):
-        entry = {"grid": ch.grid, "direction": ch.direction, "grms": _stats(s.rms[:, c]),
-                 "peak_g": _stats(s.peak[:, c])}  # fmt: skip
-        if levels is None:
-            entry |= {"psd": s.psd[0, c], "srs_maximax": s.srs_maximax[0, c], "srs_positive": s.srs_positive[0, c],
-                      "srs_negative": s.srs_negative[0, c], "band_grms": s.band_rms[0, c]}  # fmt: skip
-        else:
-            for q in ("psd", "srs", "band_rms"):
-                lv = levels[q][ch.name]
-                entry[q] = {"frequency_hz": lv.frequency, "p50": lv.p50, "p95_50": lv.p95_50, "max": lv.maximum,
-                            "k": lv.k}  # fmt: skip
-        out["channels"][ch.name] = entry
-    out["notes"] = list(spec_notes) + env.notes
-    return out
 
 
 def write_levels(out: Path, env) -> list[str]:

@@ -64,9 +64,8 @@ def environment_levels(frequency, spectra) -> EnvironmentLevels:
     n = L.shape[0]
     k = tolerance_factor(n)
     m, s = L.mean(axis=0), L.std(axis=0, ddof=1)
-    return EnvironmentLevels(
-        np.asarray(frequency, dtype=float), 10.0**m, 10.0 ** (m + k * s), 10.0 ** L.max(axis=0), n, k
-    )
+    top = np.asarray(spectra, dtype=float).max(axis=0)  # the largest realization itself, not 10^log10 of it
+    return EnvironmentLevels(np.asarray(frequency, dtype=float), 10.0**m, 10.0 ** (m + k * s), top, n, k)
 
 
 @dataclass(frozen=True)

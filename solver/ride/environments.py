@@ -14,11 +14,11 @@ acceleration are not in them (a 3-D grid's x is its elastic fore-aft motion only
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from solver.environment.levels import EnvironmentLevels, compare_db, environment_levels
+from solver.environment.levels import EnvironmentLevels, compare_db, environment_levels, tolerance_limit
 from solver.environment.octaves import octave_bands, octave_frequencies
 from solver.environment.psd import WelchSettings, acceleration_psd
 from solver.environment.records import AccelerationRecord
@@ -125,6 +125,37 @@ class RideEnvironments:
         return out
 
 
+def _stats(values: np.ndarray) -> dict:
+    """P50 (median), P95/50 and the maximum of a per-realization figure (over the ensemble)."""
+    out = {"median": float(np.median(values)), "max": float(values.max())}
+    if len(values) > 1 and np.all(values > 0):
+        out["p95_50"] = float(tolerance_limit(values[:, None])[0])
+    return out
+
+
+def environment_summary(env: RideEnvironments, spec_notes=()) -> dict:
+    """The environments as JSON-able data: settings, and per channel its figures and levels."""
+    s = env.spectra
+    out = {"sample_rate_hz": env.sample_rate, "realizations": env.realizations, "unit": "g",
+           "settings": s.settings, "bands": [{"lo_hz": b.lo, "centre_hz": b.centre, "hi_hz": b.hi} for b in s.bands],
+           "psd_frequency_hz": s.psd_frequency, "srs_frequency_hz": s.srs_frequency, "channels": {}}  # fmt: skip
+    levels = {q: env.levels(q) for q in ("psd", "srs", "band_rms")} if len(env.realizations) > 1 else None
+    for c, ch in enumerate(env.channels):
+        entry = {"grid": ch.grid, "direction": ch.direction, "grms": _stats(s.rms[:, c]),
+                 "peak_g": _stats(s.peak[:, c])}  # fmt: skip
+        if levels is None:
+            entry |= {"psd": s.psd[0, c], "srs_maximax": s.srs_maximax[0, c], "srs_positive": s.srs_positive[0, c],
+                      "srs_negative": s.srs_negative[0, c], "band_grms": s.band_rms[0, c]}  # fmt: skip
+        else:
+            for q in ("psd", "srs", "band_rms"):
+                lv = levels[q][ch.name]
+                entry[q] = {"frequency_hz": lv.frequency, "p50": lv.p50, "p95_50": lv.p95_50, "max": lv.maximum,
+                            "k": lv.k}  # fmt: skip
+        out["channels"][ch.name] = entry
+    out["notes"] = list(spec_notes) + env.notes
+    return out
+
+
 def recover(prepared, history, channels: list[Channel]) -> np.ndarray:
     """(samples, C) each channel's acceleration in model units from a history's η̈."""
     return history.eta_ddot @ recovery_matrix(prepared, channels).T
@@ -166,9 +197,10 @@ def recovery_matrix(prepared, channels: list[Channel]) -> np.ndarray:
 
 
 def ride_environments(prepared, channels: list[Channel], settings: EnvironmentSettings = EnvironmentSettings(),
-                      *, threads: int | None = None) -> RideEnvironments:  # fmt: skip
+                      *, threads: int | None = None, number_from: int = 0) -> RideEnvironments:  # fmt: skip
     """Ride every realization of the prepared spec with full-rate histories, a few at a time, and
-    process each channel's record; realizations that diverge are left out and noted."""
+    process each channel's record; realizations that diverge are left out and noted. The
+    realizations are numbered from ``number_from`` (a study case's chunk starts there)."""
     recovery_matrix(prepared, channels)  # refuse before riding
     g = _gravity(prepared)
     R = prepared.profile.n_realizations
@@ -177,15 +209,29 @@ def ride_environments(prepared, channels: list[Channel], settings: EnvironmentSe
     for start in range(0, R, step):
         for r, history, h in _ridden(prepared, range(start, min(start + step, R)), threads):
             if history is None:
-                notes.append(f"realization {r} diverged: left out")
+                notes.append(f"realization {number_from + r} diverged: left out")
                 continue
             rate = 1.0 / h
             records.append(recover(prepared, history, channels).T / g)  # (C, samples) in g
-            kept.append(r)
+            kept.append(number_from + r)
     if not records:
         raise RideInputError("realizations", "every realization diverged: there is no environment")
     s = spectra(np.stack(records), rate, settings)
     return RideEnvironments(channels, kept, rate, s, notes + list(s.notes))
+
+
+def combined(parts: list[RideEnvironments]) -> RideEnvironments:
+    """The environments of several chunks of one case (same channels and settings) as one ensemble."""
+    first = parts[0]
+
+    def stacked(name):
+        return np.concatenate([getattr(p.spectra, name) for p in parts])
+
+    names = ("psd", "rms", "band_rms", "srs_positive", "srs_negative", "peak")
+    spectra_all = replace(first.spectra, **{n: stacked(n) for n in names})
+    kept = [r for p in parts for r in p.realizations]
+    notes = list(dict.fromkeys(n for p in parts for n in p.notes))
+    return RideEnvironments(first.channels, kept, first.sample_rate, spectra_all, notes)
 
 
 def _gravity(prepared) -> float:
