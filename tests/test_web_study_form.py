@@ -75,7 +75,7 @@ def test_every_group_has_its_own_colour_and_dash():
 
 
 def test_a_categorical_axis_is_evenly_spaced_labelled_points_without_lines():
-    data = _study(ks=(9.6e5,), gaps=(0.125,), profiles=PROFILES + [{"kind": "montecarlo", "correlation": "rail"}])
+    data = _study(ks=(9.6e5,), gaps=(0.125,), profiles=[*PROFILES, {"kind": "montecarlo", "correlation": "rail"}])
     chart = study.sweep_chart(data, "peak slipper force", "profile", SLIPPERS)
     assert list(chart.columns[0]) == [0.0, 1.0, 2.0]
     x_axis = chart.axes[0]
