@@ -21,6 +21,7 @@ import viser
 # SQLAlchemy and Arrow take seconds to import, which the first engineer would otherwise wait for.
 from web.backend.base import Backend, BackendError
 from web.panels.deformation import DeformationPanel
+from web.panels.environment import EnvironmentPanel
 from web.panels.model import ModelPanel
 from web.panels.modes import ModesPanel
 from web.panels.ride import RidePanel
@@ -36,6 +37,7 @@ TABS = (
     Tab("Modes", "wave-sine", ModesPanel),
     Tab("Ride", "chart-line", RidePanel),
     Tab("Deformation", "vector-triangle", DeformationPanel),
+    Tab("Environment", "wave-square", EnvironmentPanel),
     Tab("Study", "table", StudyPanel),
     Tab("New study", "player-play", SubmitPanel),
 )

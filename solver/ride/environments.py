@@ -157,8 +157,10 @@ def environment_summary(env: RideEnvironments, spec_notes=()) -> dict:
 
 
 def recover(prepared, history, channels: list[Channel]) -> np.ndarray:
-    """(samples, C) each channel's acceleration in model units from a history's η̈."""
-    return history.eta_ddot @ recovery_matrix(prepared, channels).T
+    """(samples, C) each channel's acceleration in model units from a history's η̈ (one product per
+    channel, so a channel's numbers do not depend on which others are asked for)."""
+    A = recovery_matrix(prepared, channels)
+    return np.column_stack([history.eta_ddot @ row for row in A])
 
 
 def recovery_matrix(prepared, channels: list[Channel]) -> np.ndarray:
