@@ -22,6 +22,7 @@ from pydantic import ValidationError
 
 from api import idempotency
 from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Writer
+from api.documents import _check_finite as check_finite
 from api.documents import decode, document_format, parse_document, read_body
 from api.jobs import job_of
 from api.pagination import Cursor, Limit, fetch, link_next
@@ -85,7 +86,7 @@ async def submit_study(
 ) -> Job:
     """Submit a study: answered at once with 202 and the job, which the workers then work off."""
     body = await read_body(request, settings.max_spec_bytes, "a study spec")
-    document = parse_document(decode(body), document_format(request, None))
+    document = _parse_spec(decode(body), document_format(request, None))
     if not isinstance(document, dict):
         raise invalid_field(
             "body", f"a study spec is a mapping, not a {type(document).__name__}", title="Invalid study spec"
@@ -98,6 +99,19 @@ async def submit_study(
     if replayed:
         response.headers["Idempotent-Replayed"] = "true"
     return await run_in_threadpool(job_of, archive, study)
+
+
+def _parse_spec(text: str, fmt: str) -> Any:
+    """The spec document; a JSON ``NaN``/``Infinity`` is reported against the field that holds it
+    (a YAML ``.nan`` already is), not against the whole body."""
+    if fmt == "json":
+        try:
+            value = json.loads(text, parse_constant=float)
+        except (ValueError, RecursionError):
+            return parse_document(text, fmt)  # the parse error, as a 422 against the body
+        check_finite(value, [])
+        return value
+    return parse_document(text, fmt)
 
 
 def _submit(

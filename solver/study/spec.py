@@ -22,7 +22,7 @@ import secrets
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from solver.ride.spec import RideSpec
 from solver.study.expand import Axis, Case, expand
@@ -33,8 +33,20 @@ DEFAULT_CHUNK = 100  # realizations per chunk: ~0.3 s of kernel time on the thes
 class AxisSpec(BaseModel):
     model_config = ConfigDict(extra="forbid")
     name: str | None = Field(None, description="column name in the tables (default: the first path)")
-    path: str | list[str] = Field(description="dotted path(s) into the ride spec; several paths are tied")
+    path: str | list[str] = Field(
+        description="dotted path(s) into the ride spec; several paths are tied (at least one)"
+    )
     values: list[Any] = Field(min_length=1, description="the values the path(s) take in turn")
+
+    @field_validator("path")
+    @classmethod
+    def _some_path(cls, v: str | list[str]) -> str | list[str]:
+        paths = [v] if isinstance(v, str) else v
+        if not paths:
+            raise ValueError("give at least one dotted path (an axis sets one or more paths)")
+        if any(not p for p in paths):
+            raise ValueError("a path is a dotted path into the ride spec, not an empty string")
+        return v
 
     @property
     def paths(self) -> tuple[str, ...]:
