@@ -90,3 +90,17 @@ def test_a_test_record_is_overlaid_with_its_margin(panel_on, tmp_path):
     content = next(v for k, v in session.downloads.items() if k.endswith("95.z-environment.csv"))
     header = content.decode().splitlines()[0]
     assert header.startswith("srs f [Hz],srs P50 of 4 [g]") and "test: acc95" in header
+
+
+def test_another_case_is_overlaid(panel_on):
+    _, panel, _, _ = panel_on
+    panel.grids.value, panel.rides.value = "95", 3
+    panel.other.value = next(o for o in panel.other.options if o.startswith("case 1"))
+    panel.run()
+    assert "⚠" not in panel.status.content, panel.status.content
+    chart = panel.srs_chart.handle
+    labels = [s["label"] for s in chart.series[1:]]
+    assert labels[3:5] == ["case 1 P50 of 3", "case 1 P95/50 of 3"]
+    lv = panel.other_env.levels("srs")["95.z"]
+    np.testing.assert_allclose(chart.data[5], lv.p95_50, rtol=1e-12)  # same grid: the levels themselves
+    panel.other.value = panel.other.options[0]

@@ -211,12 +211,16 @@ class Chart:
     sits in a borderless folder of its own, so a replacement takes the old one's place.
     """
 
-    def __init__(self, gui, *, height: int | None = None, aspect: float | None = None):
+    def __init__(self, gui, *, height: int | None = None, aspect: float | None = None, sync: str | None = None):
         """``height`` in px, or ``aspect`` (width / height): a chart of an aspect grows with its
-        width, so the expanded one is as much taller as it is wider."""
+        width, so the expanded one is as much taller as it is wider. ``sync``: charts of one key
+        share their hover cursor by x value (uPlot's cursor sync: the ride's charts, all in time)."""
         self.gui = gui
         self.height = height
         self.aspect = aspect
+        self.cursor_options = (
+            CURSOR if sync is None else uplot.Cursor(**CURSOR, sync=uplot.Cursor_Sync(key=sync, scales=("x", None)))
+        )
         self.folder = gui.add_folder(None, visible=False)
         self.handle = None
         self._data: tuple[np.ndarray, ...] | None = None  # without the cursor column
@@ -246,7 +250,7 @@ class Chart:
                 scales=scales,
                 bands=tuple(bands) if bands else None,
                 legend=legend,
-                cursor=CURSOR,
+                cursor=self.cursor_options,
                 **({"height": self.height} if self.aspect is None else {"aspect": self.aspect}),
             )
         if self.handle is not None:

@@ -29,6 +29,8 @@ CHART_HEIGHT = 260
 LEVEL_STYLE = (("p50", "P50", "#1f77b4", None, 2.0), ("p95_50", "P95/50", "#d62728", (6, 3), 2.0),
                ("maximum", "max", "#2ca02c", None, 1.0))  # fmt: skip
 TEST_COLOR = "#000000"
+NO_CASE = "(no other case)"
+OTHER_STYLE = (("p50", "P50", "#ff7f0e", None, 1.5), ("p95_50", "P95/50", "#9467bd", (6, 3), 1.5))
 
 
 class EnvironmentPanel(StudyView):
@@ -36,6 +38,7 @@ class EnvironmentPanel(StudyView):
         super().__init__(session)
         gui = self.gui
         self.env = None
+        self.other_env = None  # the compared case's, on the same channels and settings
         self.notes: list[str] = []
         self.test = None  # (label, solver.ride.environments.TestComparison)
         self._record: bytes | None = None
@@ -48,6 +51,7 @@ class EnvironmentPanel(StudyView):
         self.direction = gui.add_dropdown("Direction", ("z", "y", "x"), hint="basic direction of the accelerometers")
         self.rides = gui.add_number("Realizations", 8, min=1, max=MAX_RIDES, step=1, hint="the case's first N")
         self.q = gui.add_number("SRS Q", 10.0, min=1.0, max=100.0, step=0.5, hint="amplification, ζ = 1/(2Q)")
+        self.other = gui.add_dropdown("Compare with", (NO_CASE,), hint="another case of the study, overlaid")
         self.compute = gui.add_button("Compute environment", icon="player-play")
         self.status = gui.add_markdown("")
         self.channel = gui.add_dropdown("Channel", ("(none)",), hint="the channel the charts show")
@@ -72,6 +76,7 @@ class EnvironmentPanel(StudyView):
             self.status.content = f"Study {entry.id} has no finished realizations yet ({entry.status})."
             return
         self.choices.refill(self.case, [c.label for c in cases])
+        self.choices.refill(self.other, [NO_CASE] + [c.label for c in cases])
         self._pick_case()
 
     def _case(self):
@@ -113,6 +118,15 @@ class EnvironmentPanel(StudyView):
             self.status.content = f"⚠ {exc}"
             return
         self.settings = settings
+        self.other_env = None
+        other = next((c for c in self.data.cases if c.label == self.other.value and c is not case), None)
+        if other is not None:
+            try:
+                self.other_env, _ = case_environment(self.session.backend, self.data.id, other, channels, settings,
+                                                     min(rides, other.realizations))  # fmt: skip
+            except Exception as exc:
+                self.status.content = f"⚠ {other.label}: {exc}"
+                return
         env = self.env
         self.status.content = (
             f"Study {self.data.id}, case {case.index}: {len(env.realizations)} realizations at f_s = "
@@ -185,6 +199,14 @@ class EnvironmentPanel(StudyView):
             keep = f > 0
             f = f[keep]
             lines.append((f"realization {env.realizations[0]}", values[keep], "#1f77b4", None, 2.0))
+        if self.other_env is not None and len(self.other_env.realizations) > 1:
+            lo = self.other_env.levels(quantity)[name]
+            ok = lo.frequency > 0
+            case = self.other.value.split(":")[0]
+            for attr, label, color, dash, width in OTHER_STYLE:
+                # on this case's lines (log-log interpolation where the two grids differ)
+                values = np.exp(np.interp(np.log(f), np.log(lo.frequency[ok]), np.log(getattr(lo, attr)[ok])))
+                lines.append((f"{case} {label} of {len(self.other_env.realizations)}", values, color, dash, width))
         if self.test is not None:
             label, cmp = self.test
             ts = cmp.spectra

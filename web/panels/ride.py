@@ -28,6 +28,7 @@ from web.session import Session
 from web.structure import build_geometry
 
 CHART_HEIGHT = 210
+RIDE_TIME = "ride-time"  # the ride's time charts share their hover cursor (uPlot cursor sync by t)
 CONTACT_WINDOW_S = 0.02  # the contact chart opens on ±20 ms around the slipper's peak: the impacts read there
 STATE_WORDS = "−1 on top of the railhead · 0 free in the gap · +1 lip under the railhead"
 
@@ -47,16 +48,16 @@ class RidePanel(StudyView):
         self.status = gui.add_markdown("")
         self.peaks = gui.add_markdown("")
         self.animation = RideAnimation(session, gui, on_time=self._on_time)  # a 3-D ride's only
-        self.forces = charts.Chart(gui, height=CHART_HEIGHT)
-        self.lateral = charts.Chart(gui, height=CHART_HEIGHT)  # 3-D ride only
+        self.forces = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)
+        self.lateral = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)  # 3-D ride only
         self.slipper = gui.add_dropdown("Slipper", charts.SLIPPER_ORDER, hint="the slipper the next chart follows")
-        self.contact = charts.Chart(gui, height=CHART_HEIGHT)
-        self.contact_lateral = charts.Chart(gui, height=CHART_HEIGHT)  # 3-D ride only
-        self.rigid = charts.Chart(gui, height=CHART_HEIGHT)
-        self.rotations = charts.Chart(gui, height=CHART_HEIGHT)  # 3-D ride only
-        self.modal = charts.Chart(gui, height=CHART_HEIGHT)
+        self.contact = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)
+        self.contact_lateral = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)  # 3-D ride only
+        self.rigid = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)
+        self.rotations = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)  # 3-D ride only
+        self.modal = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)
         self.node = gui.add_dropdown("Mass point", ("(none)",), hint="grid and station of the mass point charted below")
-        self.node_chart = charts.Chart(gui, height=CHART_HEIGHT)
+        self.node_chart = charts.Chart(gui, height=CHART_HEIGHT, sync=RIDE_TIME)
         self.export = gui.add_button("Download histories (CSV)", icon="download")
         self.choices.on_change(self.case, lambda user: self._pick_case())
         self.choices.on_change(self.realization, lambda user: self._ride())
