@@ -45,6 +45,10 @@ NAMING_CONVENTION = {
 }
 
 HASH = String(64)  # SHA-256, hex
+# Ids are never reused: a stored ``/models/6`` must never come to mean another sled after model 6 is
+# deleted. SQLite reuses the largest rowid after a delete unless the key is AUTOINCREMENT (its
+# ``sqlite_sequence`` remembers the largest id ever given); PostgreSQL's sequences never go back anyway.
+NEVER_REUSE_IDS = {"sqlite_autoincrement": True}
 # JSONB on PostgreSQL (indexable, compact), JSON text elsewhere.
 JSONType = JSON().with_variant(postgresql.JSONB(), "postgresql")
 
@@ -75,6 +79,7 @@ class Base(DeclarativeBase):
 
 class Model(Base):
     __tablename__ = "models"
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     content_hash: Mapped[str] = mapped_column(HASH, unique=True)
@@ -88,6 +93,7 @@ class Model(Base):
 
 class Study(Base):
     __tablename__ = "studies"
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     content_hash: Mapped[str] = mapped_column(HASH, unique=True)
@@ -106,7 +112,7 @@ class Study(Base):
 
 class Case(Base):
     __tablename__ = "cases"
-    __table_args__ = (UniqueConstraint("study_id", "index", name="uq_cases_study_id_index"),)
+    __table_args__ = (UniqueConstraint("study_id", "index", name="uq_cases_study_id_index"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
@@ -117,7 +123,7 @@ class Case(Base):
 
 class Run(Base):
     __tablename__ = "runs"
-    __table_args__ = (Index("ix_runs_status_heartbeat_at", "status", "heartbeat_at"),)
+    __table_args__ = (Index("ix_runs_status_heartbeat_at", "status", "heartbeat_at"), NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     content_hash: Mapped[str] = mapped_column(HASH, unique=True)  # the run's identity
@@ -139,7 +145,10 @@ class Run(Base):
 
 class StudyRunLink(Base):
     __tablename__ = "study_runs"
-    __table_args__ = (UniqueConstraint("case_id", "realization", name="uq_study_runs_case_id_realization"),)
+    __table_args__ = (
+        UniqueConstraint("case_id", "realization", name="uq_study_runs_case_id_realization"),
+        NEVER_REUSE_IDS,
+    )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     study_id: Mapped[int] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
@@ -150,6 +159,7 @@ class StudyRunLink(Base):
 
 class Artifact(Base):
     __tablename__ = "artifacts"
+    __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     content_hash: Mapped[str] = mapped_column(HASH, index=True)

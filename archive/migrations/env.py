@@ -24,10 +24,34 @@ def run_migrations(connection) -> None:
         render_as_batch=True,
         compare_type=True,
     )
-    with context.begin_transaction():
-        if connection.dialect.name == "postgresql":
-            connection.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": MIGRATION_LOCK_KEY})
-        context.run_migrations()
+    sqlite = connection.dialect.name == "sqlite"
+    if sqlite:
+        _sqlite_foreign_keys(connection, on=False)
+    try:
+        with context.begin_transaction():
+            if connection.dialect.name == "postgresql":
+                connection.execute(text("SELECT pg_advisory_xact_lock(:key)"), {"key": MIGRATION_LOCK_KEY})
+            context.run_migrations()
+            if sqlite:
+                broken = connection.exec_driver_sql("PRAGMA foreign_key_check").fetchall()
+                if broken:
+                    raise RuntimeError(f"the migration broke foreign keys: {broken[:5]}")
+    finally:
+        if sqlite:
+            _sqlite_foreign_keys(connection, on=True)
+
+
+def _sqlite_foreign_keys(connection, *, on: bool) -> None:
+    """Foreign keys off (or back on) for a SQLite migration. A revision that rebuilds a table (batch
+    mode: copy, drop, rename) must not have the drop cascade to, or be refused by, the rows that
+    reference it; the check before commit makes sure the rebuilt tables still hold together. The pragma
+    is a no-op inside a transaction, so it goes to the driver's connection before SQLAlchemy begins one
+    (and after it ends)."""
+    if connection.in_transaction():
+        if not on:
+            raise RuntimeError("SQLite migrations need a connection outside a transaction (foreign keys off)")
+        return
+    connection.connection.dbapi_connection.execute(f"PRAGMA foreign_keys={'ON' if on else 'OFF'}")
 
 
 def run_online() -> None:

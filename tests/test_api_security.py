@@ -1,0 +1,94 @@
+"""What the service must not leak or let linger (issue 17): ids never reused, run errors in summary for
+readers and in full for owners, revocation at once across processes, Host and CORS allow-lists."""
+
+from __future__ import annotations
+
+import pytest
+from service_support import DECK, api_client, upload_deck
+from sqlalchemy import text
+
+from archive import db
+
+
+@pytest.fixture
+def api(tmp_path):
+    with api_client(tmp_path / "data") as c:
+        yield c
+
+
+# --- ids are never reused -------------------------------------------------------------------------------
+
+
+def _upload(client, key: str, body: bytes) -> dict:
+    r = client.post("/api/v1/models", content=body, headers={"X-API-Key": key, "Content-Type": "text/plain"})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def test_a_deleted_models_id_names_no_other_model(api):
+    """Deleting the newest model and uploading another used to hand the new one the deleted id (SQLite
+    rowid reuse): a stored ``/models/2`` then meant another sled."""
+    client, key, _ = api
+    first = upload_deck(client, key)
+    second = _upload(client, key, DECK.read_bytes() + b"$ a second sled\n")
+    assert client.delete(f"/api/v1/models/{second['id']}", headers={"X-API-Key": key}).status_code == 204
+    third = _upload(client, key, DECK.read_bytes() + b"$ a third sled\n")
+    assert third["id"] > second["id"] > first["id"]
+    assert client.get(f"/api/v1/models/{second['id']}").status_code == 404
+
+
+def test_the_migration_keeps_every_row_and_stops_reuse(settings):
+    """An archive made at revision 0001 (ids reusable on SQLite) is upgraded with its rows, their ids and
+    their references intact; afterwards a deleted id is not given again (PostgreSQL: never was)."""
+    engine = db.make_engine(settings.database_url)
+    now = "2026-01-01 00:00:00"
+    try:
+        db.upgrade(engine, "0001")
+        with engine.begin() as c:
+            for h in ("a", "b", "c"):
+                c.execute(
+                    text("INSERT INTO models (content_hash, format, document, created_at) VALUES (:h, 'bdf', 'x', :t)"),
+                    {"h": h, "t": now},
+                )
+            c.execute(
+                text(
+                    "INSERT INTO studies (content_hash, spec, spec_format, status, n_cases, n_runs, created_at)"
+                    " VALUES ('s', '{}', 'json', 'queued', 1, 1, :t)"
+                ),
+                {"t": now},
+            )
+            study = c.scalar(text("SELECT id FROM studies"))
+            c.execute(
+                text("INSERT INTO cases (study_id, \"index\", parameters, content_hash) VALUES (:s, 0, '{}', 'c')"),
+                {"s": study},
+            )
+            model_b = c.scalar(text("SELECT id FROM models WHERE content_hash = 'b'"))
+            c.execute(
+                text(
+                    "INSERT INTO artifacts (content_hash, kind, path, size, media_type, model_id, study_id, created_at)"
+                    " VALUES ('f', 'modes', 'p', 1, 'application/json', :m, :s, :t)"
+                ),
+                {"m": model_b, "s": study, "t": now},
+            )
+            newest = c.scalar(text("SELECT max(id) FROM models"))
+            c.execute(text("DELETE FROM models WHERE id = :i"), {"i": newest})
+        db.upgrade(engine)
+        assert db.current_revision(engine) == db.head_revision()
+        with engine.begin() as c:
+            assert c.scalar(text("SELECT count(*) FROM cases")) == 1  # the rebuild did not cascade
+            assert c.execute(text("SELECT model_id, study_id FROM artifacts")).one() == (model_b, study)
+            c.execute(
+                text("INSERT INTO models (content_hash, format, document, created_at) VALUES ('d', 'bdf', 'x', :t)"),
+                {"t": now},
+            )
+            d = c.scalar(text("SELECT id FROM models WHERE content_hash = 'd'"))
+            c.execute(text("DELETE FROM models WHERE id = :i"), {"i": d})
+            c.execute(
+                text("INSERT INTO models (content_hash, format, document, created_at) VALUES ('e', 'bdf', 'x', :t)"),
+                {"t": now},
+            )
+            assert c.scalar(text("SELECT id FROM models WHERE content_hash = 'e'")) > d
+            if engine.dialect.name == "sqlite":
+                assert c.scalar(text("PRAGMA foreign_keys")) == 1  # back on for the pooled connection
+    finally:
+        engine.dispose()
