@@ -10,6 +10,8 @@ gets it again when its job is looked at.
 from __future__ import annotations
 
 import functools
+import logging
+import re
 import threading
 import time
 from datetime import UTC, datetime
@@ -21,6 +23,8 @@ from archive.queue import publish_reduce
 from archive.records import RunStatus, StudyRecord, StudyStatus
 from archive.reduce import RESULTS_TABLE, TABLES
 from archive.store import Archive, StudyState
+
+log = logging.getLogger(__name__)
 
 _REDUCE_AGAIN_AFTER_S = 10.0  # a finished study still without tables this long gets its reduce step again
 _reduce_requested: dict[int, float] = {}
@@ -116,7 +120,7 @@ def _error(archive: Archive, study: StudyRecord) -> dict:
                 "case": member.case_index,
                 "realization": member.realization,
                 "title": error.get("title") or error.get("type"),
-                "detail": error.get("detail") or error.get("message"),
+                "detail": redact(error.get("detail") or error.get("message")),
             }
         )
     first = reasons[0]["detail"] if reasons else None
@@ -126,3 +130,33 @@ def _error(archive: Archive, study: StudyRecord) -> dict:
         "detail": f"{len(failed)} of {study.n_runs} runs failed" + (f"; the first: {first}" if first else ""),
         "failed_runs": reasons,
     }
+
+
+# --- what a run's error shows to whom ----------------------------------------------------------------
+#
+# A failed run's error holds what the worker knew: the exception's type and message and its traceback,
+# with the server's file paths. Readers (anonymous, or another owner's key) see a summary: type, title
+# and message with absolute paths cut to their last part; the owners of a study the run belongs to (the
+# key that submitted it) see it whole; the worker's log has the traceback too.
+
+_SUMMARY_FIELDS = ("type", "title", "detail", "worker", "attempt")
+_ABSOLUTE_PATH = re.compile(r"(?<![\w.:/])(?:[A-Za-z]:)?(?:[/\\][^/\\\s'\"<>:,;()\[\]]+){2,}")
+
+
+def redact(text):
+    """``text`` with every absolute file path shortened to ``…/<its last part>``."""
+    if not isinstance(text, str):
+        return text
+    return _ABSOLUTE_PATH.sub(lambda m: "…/" + re.split(r"[/\\]", m.group(0))[-1], text)
+
+
+def run_error(error: dict | None, *, full: bool) -> dict | None:
+    """A run's error as shown to its owner (``full``) or to any other reader (a summary, no traceback)."""
+    if error is None or full:
+        return error
+    summary = {k: redact(error[k]) for k in _SUMMARY_FIELDS if k in error}
+    if "detail" not in summary and "message" in error:
+        summary["detail"] = redact(error["message"])
+    if "traceback" in error:
+        summary["details"] = "the traceback is shown to the study's owner and kept in the worker's log"
+    return summary

@@ -16,6 +16,7 @@ chunk from being reaped as stale, and lets a reaper tell a dead worker from a bu
 
 from __future__ import annotations
 
+import logging
 import os
 import socket
 import threading
@@ -27,6 +28,8 @@ from archive.materialize import ride_document
 from archive.store import Archive
 from solver.study.ensemble import run_chunk
 from solver.study.spec import Chunk
+
+log = logging.getLogger(__name__)
 
 
 def worker_name() -> str:
@@ -85,6 +88,8 @@ def execute(
         )
         return True
     except Exception as exc:  # a bad run must be marked failed with why, never lost
+        # The traceback goes to the worker's log as well as to the run (where only its owners see it).
+        log.error("run %s failed: %s: %s", run_id, type(exc).__name__, exc, exc_info=True)
         archive.fail_run(
             run_id, {"type": type(exc).__name__, "message": str(exc), "traceback": traceback.format_exc(limit=8)}
         )

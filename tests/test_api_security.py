@@ -92,3 +92,52 @@ def test_the_migration_keeps_every_row_and_stops_reuse(settings):
                 assert c.scalar(text("PRAGMA foreign_keys")) == 1  # back on for the pooled connection
     finally:
         engine.dispose()
+
+
+# --- run errors: a summary for readers, the whole for owners --------------------------------------------
+
+
+def _failed_run(client, key: str, monkeypatch) -> tuple[int, int]:
+    """A study of alice's with one run failed in the worker's code path by an exception whose message
+    names a server path."""
+    import archive.execute
+    from service_support import http_study
+
+    def broken(*_, **__):
+        open("/srv/sledyne-secret/arrays/missing.h5")  # noqa: SIM115 - raises
+
+    model = upload_deck(client, key)
+    job = client.post("/api/v1/studies", json=http_study(model["ref"]), headers={"X-API-Key": key}).json()
+    store = client.app.state.archive
+    run = store.claim_next("test-worker", study_id=job["id"])
+    monkeypatch.setattr(archive.execute, "run_chunk", broken)
+    assert archive.execute.execute(store, run.id, "test-worker") is False
+    return job["id"], run.id
+
+
+def test_run_errors_are_summaries_for_readers_and_whole_for_owners(api, monkeypatch, caplog):
+    from api.jobs import _error
+
+    client, key, read_key = api
+    with caplog.at_level("ERROR", logger="archive.execute"):
+        study_id, run_id = _failed_run(client, key, monkeypatch)
+    logged = [r for r in caplog.records if r.name == "archive.execute"]
+    assert logged and logged[0].exc_info is not None  # the worker's log has the traceback
+    owner = client.get(f"/api/v1/runs/{run_id}", headers={"X-API-Key": key}).json()["error"]
+    assert "Traceback" in owner["traceback"]
+    assert "/srv/sledyne-secret/arrays/missing.h5" in owner["message"]
+    for headers in ({}, {"X-API-Key": read_key}):  # anonymous, and another owner's key
+        r = client.get(f"/api/v1/runs/{run_id}", headers=headers)
+        assert "/srv/" not in r.text
+        error = r.json()["error"]
+        assert "traceback" not in error
+        assert error["type"] == "FileNotFoundError"
+        assert error["detail"] == "[Errno 2] No such file or directory: '…/missing.h5'"
+        listed = client.get(f"/api/v1/studies/{study_id}/runs?status=failed", headers=headers).json()["items"]
+        assert listed[0]["error"] == error
+    listed = client.get(f"/api/v1/studies/{study_id}/runs?status=failed", headers={"X-API-Key": key}).json()
+    assert listed["items"][0]["error"] == owner
+    store = client.app.state.archive
+    job_error = _error(store, store.get_study(study_id))  # what a failed job shows anyone
+    assert "/srv/" not in str(job_error)
+    assert job_error["failed_runs"][0]["detail"].endswith("'…/missing.h5'")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
+from sqlalchemy import select
+from sqlalchemy.orm import Session
 
 from api.deps import ArchiveDep, Reader, ResourceId
 from api.negotiation import immutable
@@ -12,6 +14,7 @@ from api.schemas import RunDetail
 from archive.inputs import readable_inputs
 from archive.records import RunRecord
 from archive.store import Archive, NotFoundError
+from archive.tables import Study, StudyRunLink
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 
@@ -24,12 +27,24 @@ def get_record(archive: Archive, run_id: int) -> RunRecord:
 
 
 @router.get("/{run_id}", response_model=RunDetail, responses=responses(401, 404, 422))
-def get_run(_: Reader, archive: ArchiveDep, run_id: ResourceId) -> RunDetail:
+def get_run(caller: Reader, archive: ArchiveDep, run_id: ResourceId) -> RunDetail:
     """A run with its inputs verbatim (its identity), seed, summary and provenance (software versions,
-    host, worker, attempt, timing)."""
+    host, worker, attempt, timing). A failed run's error is a summary, with the traceback for the key
+    of an owner of a study the run belongs to."""
     run = get_record(archive, run_id)
     inputs = readable_inputs(run.inputs)
-    return RunDetail(**as_run(run).model_dump(), inputs=inputs, summary=run.summary, provenance=run.provenance)
+    owner = run.error is not None and caller is not None and caller.owner in run_owners(archive, run_id)
+    detail = as_run(run, owner=owner).model_dump()
+    return RunDetail(**detail, inputs=inputs, summary=run.summary, provenance=run.provenance)
+
+
+def run_owners(archive: Archive, run_id: int) -> set[str]:
+    """The owners of the studies a run belongs to (runs are shared between studies by content)."""
+    query = (
+        select(Study.owner).join(StudyRunLink, StudyRunLink.study_id == Study.id).where(StudyRunLink.run_id == run_id)
+    )
+    with Session(archive.engine) as s:
+        return {owner for owner in s.scalars(query.distinct()) if owner is not None}
 
 
 @router.get(

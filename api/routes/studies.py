@@ -24,7 +24,7 @@ from api import idempotency
 from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Writer
 from api.documents import _check_finite as check_finite
 from api.documents import decode, document_format, parse_document, read_body
-from api.jobs import job_of
+from api.jobs import job_of, run_error
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import invalid, invalid_field, not_found, responses, validation_errors
 from api.schemas import Case, Job, Page, Run, Study
@@ -227,7 +227,8 @@ def list_cases(
     )
 
 
-def as_run(run: RunRecord, position: tuple[int, int] | None = None) -> Run:
+def as_run(run: RunRecord, position: tuple[int, int] | None = None, *, owner: bool = False) -> Run:
+    """The run as served; its error whole only to an ``owner`` of a study it belongs to."""
     chunk = run_input(run.inputs, "chunk") or {}
     return Run(
         id=run.id,
@@ -245,7 +246,7 @@ def as_run(run: RunRecord, position: tuple[int, int] | None = None) -> Run:
         started_at=run.started_at,
         heartbeat_at=run.heartbeat_at,
         finished_at=run.finished_at,
-        error=run.error,
+        error=run_error(run.error, full=owner),
         arrays=f"{API_PREFIX}/runs/{run.id}/arrays" if run.arrays_hash else None,
     )
 
@@ -254,7 +255,7 @@ def as_run(run: RunRecord, position: tuple[int, int] | None = None) -> Run:
 def list_runs(
     request: Request,
     response: Response,
-    _: Reader,
+    caller: Reader,
     archive: ArchiveDep,
     study_id: ResourceId,
     status: Annotated[
@@ -264,9 +265,12 @@ def list_runs(
     cursor: Cursor = None,
     limit: Limit = 100,
 ):
-    """The study's runs (chunks of realizations of a case): status, attempts, worker, times, errors."""
-    get_record(archive, study_id)
+    """The study's runs (chunks of realizations of a case): status, attempts, worker, times, errors (a
+    summary; with the traceback for the key of the study's owner)."""
+    study = get_record(archive, study_id)
+    owner = caller is not None and study.owner is not None and caller.owner == study.owner
     page = fetch(archive.list_runs, study_id=study_id, status=status, cursor=cursor, limit=limit)
     positions = archive.run_positions(study_id, [r.id for r in page.items])
     link_next(request, response, page.next_cursor)
-    return Page[Run](items=[as_run(r, positions.get(r.id)) for r in page.items], next_cursor=page.next_cursor)
+    items = [as_run(r, positions.get(r.id), owner=owner) for r in page.items]
+    return Page[Run](items=items, next_cursor=page.next_cursor)
