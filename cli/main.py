@@ -29,6 +29,7 @@ COMMANDS = [
     "psd",
     "srs",
     "vtu",
+    "update",
 ]
 
 
