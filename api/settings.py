@@ -9,6 +9,22 @@ read the same ``SLEDYNE_*`` variables share one archive and one broker.
     SLEDYNE_MAX_RUNS              100000    chunks one study may plan (422 beyond)
     SLEDYNE_MAX_HISTORY_SAMPLES   2000000   samples one history may hold (422 beyond)
     SLEDYNE_MAX_ENVIRONMENT_RIDES 256       realizations one case's environment re-rides (422 beyond)
+
+A study's cost is estimated at submit from its spec and its model (``api.spec_checks.check_cost``)
+and refused beyond these (422 naming the field that drives it, and the limit):
+
+    SLEDYNE_MAX_RIDE_STEPS        20000000  integration steps of one ride (t_f·steps_per_station·v_max/Δ,
+                                            ×(2^(r+1)−1) for converged's r refinements); the thesis ride: 49 000
+    SLEDYNE_MAX_STUDY_WORK        1e12      steps × degrees of freedom × realizations, summed over the cases
+                                            (≈ 2 core-hours at the batch kernel's ~1.5e8 per second)
+    SLEDYNE_MAX_CHUNK_BYTES       2 GiB     memory of one chunk's rails: stations × tracks × realizations × 8 B
+    SLEDYNE_MAX_HISTORY_BYTES     1 GiB     one ride's written history: buckets of history.every steps ×
+                                            columns × 8 B (a bucket is two rows, its min and max)
+    SLEDYNE_MAX_MODES             200       retained modes (and no more than the model has)
+    SLEDYNE_MAX_VELOCITY_M_S      10000     downtrack speed, m/s (in the model's length unit via
+                                            solver.units; the sled record is 2 885 m/s)
+    SLEDYNE_MAX_ROUGHNESS_M       1.0       a profile's vmax / heights, m (likewise; the thesis: 0.1 in)
+    SLEDYNE_MAX_LOAD              1e9       |thrust|, |drag|, |lift| in the model's force unit (lbf or N)
 """
 
 from __future__ import annotations
@@ -28,3 +44,11 @@ class ApiSettings(QueueSettings):
     max_runs: int = Field(100_000, ge=1)
     max_history_samples: int = Field(2_000_000, ge=1)
     max_environment_rides: int = Field(256, ge=1)
+    max_ride_steps: int = Field(20_000_000, ge=1)
+    max_study_work: float = Field(1e12, gt=0)
+    max_chunk_bytes: int = Field(2 * 1024**3, ge=1)
+    max_history_bytes: int = Field(1024**3, ge=1)
+    max_modes: int = Field(200, ge=1)
+    max_velocity_m_s: float = Field(10_000.0, gt=0)
+    max_roughness_m: float = Field(1.0, gt=0)
+    max_load: float = Field(1e9, gt=0)

@@ -66,3 +66,107 @@ def test_a_body_that_is_not_json_is_still_reported_against_the_body(api):
     client, h, _ = api
     r = client.post("/api/v1/studies", content="{not json", headers=h | {"Content-Type": "application/json"})
     assert list(fields(r)) == ["body"]
+
+
+# --- the study's cost and physical ranges, against the configured limits --------------------------
+
+
+def _set(doc, path, value):
+    node = doc
+    *head, last = path.split(".")
+    for key in head:
+        node = node.setdefault(key, {})
+    node[last] = value
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "field", "limit"),
+    [
+        ("base.velocity", 1e30, "base.velocity", "SLEDYNE_MAX_VELOCITY_M_S"),
+        ("base.duration", 1e6, "base.duration", "SLEDYNE_MAX_RIDE_STEPS"),
+        ("base.integrator.steps_per_station", 1e7, "base.integrator.steps_per_station", "SLEDYNE_MAX_RIDE_STEPS"),
+        ("base.modes", 10**6, "base.modes", "SLEDYNE_MAX_MODES"),
+        ("base.profile.vmax", 1e30, "base.profile.vmax", "SLEDYNE_MAX_ROUGHNESS_M"),
+        ("base.aero", {"times": [0.0], "thrust": [1e300]}, "base.aero.thrust", "SLEDYNE_MAX_LOAD"),
+        ("base.history", {"every": 1}, None, None),  # the small study's history is small: accepted
+    ],
+)
+def test_what_a_worker_would_run_out_of_memory_on_is_422_naming_the_field_and_the_limit(api, path, value, field, limit):
+    client, h, ref = api
+    doc = http_study(ref)
+    _set(doc, path, value)
+    r = submit(client, h, doc)
+    if field is None:
+        assert r.status_code == 202, r.text
+        return
+    got = fields(r)
+    assert list(got) == [field]
+    assert limit in got[field]["detail"]
+    assert client.app.state.celery.sent == []  # nothing reached a worker
+
+
+def test_a_bound_in_the_model_s_units(api):
+    """10 km/s is 393 701 in/s for the in-lbf-s deck: just under is accepted (the cost allows it), just
+    over is not."""
+    client, h, ref = api
+    doc = http_study(ref)
+    doc["base"]["velocity"] = 390_000.0
+    assert submit(client, h, doc).status_code == 202
+    doc["base"]["velocity"] = 400_000.0
+    assert "393701 in/s" in fields(submit(client, h, doc))["base.velocity"]["detail"]
+
+
+def test_an_axis_value_past_a_limit_names_the_axis(api):
+    client, h, ref = api
+    doc = http_study(ref)
+    doc["grid"] = [{"name": "v", "path": "velocity", "values": [24000.0, 1e30]}]
+    got = fields(submit(client, h, doc))
+    assert list(got) == ["grid.0.values"]
+    assert got["grid.0.values"]["detail"].startswith("case 1: ")
+
+
+def test_chunk_memory_history_memory_and_total_work(tmp_path):
+    with api_client(tmp_path / "data", max_chunk_bytes=10_000_000, max_history_bytes=10_000_000,
+                    max_study_work=1e7) as (client, key, _):  # fmt: skip
+        h, ref = {"X-API-Key": key}, upload_deck(client, key)["ref"]
+        doc = http_study(ref, realizations=4000, chunk=4000)
+        got = fields(submit(client, h, doc))
+        assert "SLEDYNE_MAX_CHUNK_BYTES" in got["chunk"]["detail"]
+        doc = http_study(ref)
+        doc["base"]["duration"] = 2.0
+        doc["base"]["history"] = {"every": 1}
+        got = fields(submit(client, h, doc))
+        assert "SLEDYNE_MAX_HISTORY_BYTES" in got["base.history.every"]["detail"]
+        doc = http_study(ref, realizations=2000, chunk=100)
+        got = fields(submit(client, h, doc))
+        assert "SLEDYNE_MAX_STUDY_WORK" in got["realizations"]["detail"]
+        assert submit(client, h, http_study(ref)).status_code == 202
+
+
+# --- checks that need the model, run at submit ------------------------------------------------------
+
+
+@pytest.mark.parametrize("formulation", ["thesis", "complete"])
+def test_a_slipper_on_a_grid_the_model_lacks_is_422(api, formulation):
+    client, h, ref = api
+    doc = http_study(ref)
+    doc["base"]["formulation"] = formulation
+    doc["base"]["slippers"]["grids"]["F1"] = 99999
+    got = fields(submit(client, h, doc))
+    assert list(got) == ["base.slippers.grids.F1"]
+    assert "99999" in got["base.slippers.grids.F1"]["detail"]
+    assert got["base.slippers.grids.F1"]["pointer"] == "/base/slippers/grids/F1"
+
+
+@pytest.mark.parametrize("formulation", ["thesis", "complete"])
+def test_more_modes_than_the_model_has_is_422(api, formulation):
+    client, h, ref = api
+    doc = http_study(ref)
+    doc["base"]["formulation"] = formulation
+    doc["base"]["modes"] = 150  # the bundled deck held at its slippers has 147 massive DOFs
+    got = fields(submit(client, h, doc))
+    assert list(got) == ["base.modes"]
+    assert "147" in got["base.modes"]["detail"]
+    doc["grid"] = [{"name": "modes", "path": "modes", "values": [6, 150]}]
+    del doc["base"]["modes"]
+    assert list(fields(submit(client, h, doc))) == ["grid.0.values"]

@@ -29,7 +29,15 @@ from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import invalid, invalid_field, not_found, responses, validation_errors
 from api.schemas import Case, Job, Page, Run, Study
 from api.settings import API_PREFIX
-from api.spec_checks import axis_fields, check_references, check_size
+from api.spec_checks import (
+    axis_fields,
+    check_cost,
+    check_physical,
+    check_references,
+    check_size,
+    check_sleds,
+    check_unit_free_bounds,
+)
 from archive.identity import document_hash
 from archive.identity import parse_document as parse_stored
 from archive.inputs import run_input
@@ -37,6 +45,7 @@ from archive.queue import dispatch_study
 from archive.records import RunRecord, StudyRecord, StudyStatus
 from archive.store import Archive, NotFoundError
 from archive.submission import StudyInputError, submit
+from solver.ride.spec import RideSpec
 from solver.study.spec import StudySpec, plan
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -128,7 +137,13 @@ def _submit(
         raise invalid_field(
             "zip" if spec.zip and not spec.grid else "grid", str(exc), title="Invalid study spec"
         ) from None
-    check_references(archive, [c.document for c in cases], axis_fields(spec))
+    documents = [c.document for c in cases]
+    check_references(archive, documents, axis_fields(spec))
+    rides = [RideSpec.model_validate(d) for d in documents]
+    check_unit_free_bounds(spec, rides, settings)
+    sleds = check_sleds(archive, spec, rides, documents)  # the model analysed, as a worker will
+    check_physical(spec, rides, sleds, settings)
+    check_cost(spec, rides, sleds, settings)
     # Stored as JSON whatever it came as: the study's identity is its content (canonical JSON), not its
     # formatting, so a YAML file of the same spec run by the CLI is the same study; and JSON reads back
     # ten times faster than YAML, which submissions and status calls pay for.
