@@ -232,7 +232,14 @@ def update_model(model: StructuralModel, spec: UpdateSpec) -> UpdateResult:
     for i, p in enumerate(params):
         v0 = parameter_value(model, p)
         out_params.append(
-            {"card": p.card, "id": p.id, "field": p.field, "initial": v0, "estimate": v0 * x[i], "factor": float(x[i])}
+            {
+                "card": p.card,
+                "id": p.id,
+                "field": p.field,
+                "initial": v0,
+                "estimate": float(v0 * x[i]),
+                "factor": float(x[i]),
+            }
         )
         for side, b in (("lower", lo[i]), ("upper", hi[i])):
             if abs(x[i] - b) <= ON_BOUND * b:
