@@ -17,6 +17,7 @@ COMMANDS = [
     "schema",
     "profile",
     "ride",
+    "calibrate",
     "system",
     "environment",
     "study",

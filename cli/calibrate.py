@@ -1,0 +1,86 @@
+"""``sledyne calibrate SPEC``: infer ride inputs (V_max, stiffness, damping, the gap) from observed peaks.
+
+SPEC is a YAML or JSON document with ``ride`` (a ride spec with ``realizations: N``), ``parameters``
+(dotted spec paths with ``bounds``, optionally ``scale: log``), ``observations`` (``{quantity:
+peak_force | zdd | thetadd, slipper, value}``, model units) and optionally ``seed``, ``estimator``
+(``lognormal`` or ``kde``) and ``optimizer``. Every candidate rides the same rails (common random
+numbers); prints the estimate, its profile-likelihood interval, each observation's percentile in the
+calibrated ensemble and their Kolmogorov–Smirnov test (docs/calibration.md).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import yaml
+from pydantic import ValidationError
+
+from cli.common import finite_json, print_json
+from cli.main import UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("calibrate", help="infer ride inputs (V_max, stiffness, …) from observed peaks")
+    p.add_argument("spec", help="calibration spec, YAML or JSON: ride, parameters, observations")
+    p.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
+    p.add_argument("--threads", type=int, default=None, help="threads for the ensembles (default: all cores)")
+    p.set_defaults(run=run)
+
+
+def load_calibration_spec(path: str):
+    from solver.ride.calibrate import CalibrationSpec
+
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"no such file: {path}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise UserError(f"{path}: not YAML/JSON: {exc}") from None
+    try:
+        return CalibrationSpec.model_validate(data), p.parent
+    except ValidationError as exc:
+        lines = [f"{'.'.join(str(x) for x in e['loc']) or '(spec)'}: {e['msg']}" for e in exc.errors()[:10]]
+        raise UserError(f"{path}: invalid calibration spec:\n  " + "\n  ".join(lines)) from None
+
+
+def run(args) -> int:
+    from solver.ride.calibrate import calibrate
+    from solver.ride.errors import RideDivergenceError, RideInputError
+
+    spec, base = load_calibration_spec(args.spec)
+    try:
+        result = calibrate(spec, base, threads=args.threads)
+    except (RideInputError, RideDivergenceError) as exc:
+        raise UserError(str(exc)) from None
+    if args.json:
+        print_json(finite_json(result))
+        return 0
+    _print(result)
+    return 0
+
+
+def _print(r: dict) -> None:
+    out = sys.stdout
+    out.write(f"calibration: {r['evaluations']} candidates × {r['realizations']} rides on common rails "
+              f"(seed {r['seed']}), {r['elapsed_s']:.3g} s\n")  # fmt: skip
+    out.write(f"estimator: {r['estimator']}\ninterval: {r['interval_method']}\n\n")
+    for p in r["parameters"]:
+        iv = p["interval"]
+        lo = ("≤ " if iv["low_at_bound"] else "") + f"{iv['low']:.6g}"
+        hi = f"{iv['high']:.6g}" + (" (bound)" if iv["high_at_bound"] else "")
+        out.write(f"{p['path']:<24} estimate {p['estimate']:.6g}   interval [{lo}, {hi}]   "
+                  f"(spec's value {p['initial']:.6g}, bounds {p['bounds']})\n")  # fmt: skip
+    out.write(f"log L = {r['log_likelihood']:.6g}\n\n")
+    out.write(f"{'observation':<22}{'value':>12}{'ens. P5':>12}{'median':>12}{'P95':>12}{'percentile':>12}\n")
+    for o in r["observations"]:
+        name = f"{o['quantity']} {o['slipper']}"
+        out.write(f"{name:<22}{o['value']:>12.5g}{o['ensemble_p5']:>12.5g}{o['ensemble_median']:>12.5g}"
+                  f"{o['ensemble_p95']:>12.5g}{100 * o['percentile']:>11.1f}%\n")  # fmt: skip
+    u = r["uniformity"]
+    out.write(f"\n{u['test']}: D = {u['statistic']:.3g}, p = {u['p_value']:.3g} (n = {u['n']}; {u['caveat']})\n")
+    if r["diverged"]:
+        out.write(f"note: {r['diverged']} rides of the calibrated ensemble diverged and are left out\n")
+    for note in r["notes"]:
+        out.write(f"note: {note}\n")
