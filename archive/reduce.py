@@ -129,11 +129,45 @@ def reduce(archive: Archive, study_id: int) -> tuple[StudyResults, Path | None]:
     (statistics, Tables 2/3, the printed text) as the study's ``study-tables`` artifact: the
     study's reduce step. Idempotent: the same runs give the same files."""
     results = collect(archive, study_id)
+    mark_outcome(archive, results)  # before the tables: a job reads as finished once they exist
     path = None
     if any(c.arrays for c in results.cases):
         path = archive.write_parquet(study_id, results_table(results), kind=RESULTS_TABLE)
     store_tables(archive, results)
     return results, path
+
+
+def outcome(results: StudyResults) -> dict:
+    """Realizations ridden, diverged and lost with failed runs: a study whose every ride diverged (or
+    failed) has no result and is ``failed``; one with some diverged is ``partial`` (its statistics
+    are over the rides that did not diverge), else ``succeeded``."""
+    ridden = sum(c.realizations_done for c in results.cases)
+    diverged = sum(int(np.count_nonzero(c.arrays["status"] != 0)) for c in results.cases if c.arrays)
+    failed = len([f for c in results.cases for f in c.failed_runs])
+    state = "failed" if ridden == diverged else "partial" if diverged or failed else "succeeded"
+    return {"status": state, "realizations": ridden, "diverged": diverged, "failed_runs": failed}
+
+
+def mark_outcome(archive: Archive, results: StudyResults) -> None:
+    """A study whose runs all succeeded but whose every ride diverged is ``failed`` (with the counts
+    as its error), never ``succeeded``: the study's row says so, so its job does too. Only a
+    ``succeeded`` study is changed (a canceled, running or already failed one is left as it is), so
+    the reduce step stays idempotent and a retried reduce finds nothing to do."""
+    from sqlalchemy import select
+
+    from archive.lifecycle import locked
+    from archive.records import StudyStatus
+    from archive.tables import Study
+
+    counts = outcome(results)
+    if counts["status"] != "failed" or results.study.status != StudyStatus.SUCCEEDED:
+        return
+    with archive._write() as s:
+        study = s.scalars(locked(select(Study).where(Study.id == results.study.id), s)).one()
+        if study.status == StudyStatus.SUCCEEDED.value:
+            study.status = StudyStatus.FAILED.value
+            study.error = {"diverged_realizations": counts["diverged"], "realizations": counts["realizations"]}
+    results.study = archive.get_study(results.study.id)
 
 
 def tables_of(results: StudyResults) -> tuple[dict, str]:
@@ -144,6 +178,7 @@ def tables_of(results: StudyResults) -> tuple[dict, str]:
     cases = [CaseData(c.index, c.parameters, c.arrays) for c in results.cases]
     doc = tables_document(cases, results.slippers, results.dof_names, results.units)
     doc.update(study=results.study.id, name=results.spec.name, entropy=results.entropy)
+    doc["outcome"] = outcome(results)
     doc["failed_runs"] = [
         {"case": c.index, "realization": f["realization"], "error": f["error"]}
         for c in results.cases

@@ -170,3 +170,43 @@ def test_more_modes_than_the_model_has_is_422(api, formulation):
     doc["grid"] = [{"name": "modes", "path": "modes", "values": [6, 150]}]
     del doc["base"]["modes"]
     assert list(fields(submit(client, h, doc))) == ["grid.0.values"]
+
+
+# --- a study whose rides all diverged ----------------------------------------------------------------
+
+
+def _ride_out(client, h, doc):
+    from archive.execute import work
+    from archive.reduce import reduce
+
+    r = submit(client, h, doc)
+    assert r.status_code == 202, r.text
+    job_id = r.json()["id"]
+    archive = client.app.state.archive
+    work(archive, study_id=job_id)
+    before = client.get(f"/api/v1/studies/{job_id}", headers=h).json()["status"]
+    assert before == client.get(f"/api/v1/jobs/{job_id}", headers=h).json()["status"] == "running"  # not reduced
+    reduce(archive, job_id)
+    reduce(archive, job_id)  # a retried reduce step changes nothing
+    job = client.get(f"/api/v1/jobs/{job_id}", headers=h).json()
+    study = client.get(f"/api/v1/studies/{job_id}", headers=h).json()
+    listed = {s["id"]: s["status"] for s in client.get("/api/v1/studies", headers=h).json()["items"]}
+    tables = client.get(f"/api/v1/studies/{job_id}/tables?format=json", headers=h).json()
+    return job, study, listed[job_id], tables
+
+
+def test_a_study_whose_rides_all_diverged_is_failed_and_its_job_agrees(api):
+    client, h, ref = api
+    doc = http_study(ref)
+    doc["base"]["divergence_bound"] = 1e-9  # every ride diverges at its first step
+    job, study, listed, tables = _ride_out(client, h, doc)
+    assert job["status"] == study["status"] == listed == "failed"
+    assert tables["outcome"] == {"status": "failed", "realizations": 8, "diverged": 8, "failed_runs": 0}
+
+
+def test_a_study_that_rode_is_succeeded_with_its_counts(api):
+    client, h, ref = api
+    job, study, listed, tables = _ride_out(client, h, http_study(ref))
+    assert job["status"] == study["status"] == listed == "succeeded"
+    assert tables["outcome"]["status"] in ("succeeded", "partial")
+    assert tables["outcome"]["realizations"] == 8

@@ -24,7 +24,7 @@ from api import idempotency
 from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Writer
 from api.documents import _check_finite as check_finite
 from api.documents import decode, document_format, parse_document, read_body
-from api.jobs import job_of, run_error
+from api.jobs import job_of, job_status, run_error
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import invalid, invalid_field, not_found, responses, validation_errors
 from api.schemas import Case, Job, Page, Run, Study
@@ -43,6 +43,7 @@ from archive.identity import parse_document as parse_stored
 from archive.inputs import run_input
 from archive.queue import dispatch_study
 from archive.records import RunRecord, StudyRecord, StudyStatus
+from archive.reduce import TABLES
 from archive.store import Archive, NotFoundError
 from archive.submission import StudyInputError, submit
 from solver.ride.spec import RideSpec
@@ -168,13 +169,20 @@ def _submit(
     return study, existing is not None
 
 
-def as_study(record: StudyRecord, *, with_spec: bool) -> Study:
+def study_status(archive: Archive, record: StudyRecord) -> str:
+    """The study's status as its job gives it (``api.jobs.job_status``): a finished study is still
+    ``running`` until its reduce step has stored its tables, so the two never disagree."""
+    state = archive.study_state(record.id, (TABLES,), study=record)
+    return job_status(state.study, TABLES in state.kinds)
+
+
+def as_study(record: StudyRecord, *, with_spec: bool, status: str | None = None) -> Study:
     spec: dict[str, Any] = parse_stored(record.spec, record.spec_format) if with_spec else {}
     return Study(
         id=record.id,
         content_hash=record.content_hash,
         name=record.title,
-        status=record.status.value,
+        status=status or record.status.value,
         owner=record.owner,
         n_cases=record.n_cases,
         n_runs=record.n_runs,
@@ -200,12 +208,14 @@ def list_studies(
     """Studies in submission order (without their specs: get one for that)."""
     page = fetch(archive.list_studies, status=status, cursor=cursor, limit=limit)
     link_next(request, response, page.next_cursor)
-    return Page[Study](items=[as_study(r, with_spec=False) for r in page.items], next_cursor=page.next_cursor)
+    items = [as_study(r, with_spec=False, status=study_status(archive, r)) for r in page.items]
+    return Page[Study](items=items, next_cursor=page.next_cursor)
 
 
 @router.get("/{study_id}", response_model=Study, responses=responses(401, 404, 422))
 def get_study(_: Reader, archive: ArchiveDep, study_id: ResourceId) -> Study:
-    return as_study(get_record(archive, study_id), with_spec=True)
+    record = get_record(archive, study_id)
+    return as_study(record, with_spec=True, status=study_status(archive, record))
 
 
 def _encode(index: int) -> str:
