@@ -84,7 +84,8 @@ def test_synthetic_recovery_through_the_cli(sled_dir, synthetic_observations, ca
     # the interval's ends are where the profile crosses the χ²₁ threshold
     prof = r["profiles"][0]
     ll = np.interp(np.log([iv["low"], iv["high"]]), np.log(prof["values"]), prof["log_likelihood"])
-    assert np.all(2 * (r["log_likelihood"] - ll) == pytest.approx(CHI2_1_95, abs=1.5))
+    assert np.all(2 * (r["log_likelihood"] - ll) == pytest.approx(CHI2_1_95, abs=0.6))
+    assert p["interval"]["refined"] == ["low", "high"]
 
 
 def test_text_report(sled_dir, synthetic_observations, capsys):

@@ -22,9 +22,10 @@ from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
-from scipy import optimize, stats
+from scipy import stats
 
-from solver.ride.calibrate_stats import CHI2_1_95, log_density, percentile_rank, positive_sample, profile_interval
+from solver.ride.calibrate_search import maximize, profile_likelihood
+from solver.ride.calibrate_stats import CHI2_1_95, log_density, percentile_rank, positive_sample
 from solver.ride.errors import RideInputError
 from solver.ride.spec import RideSpec
 
@@ -232,46 +233,6 @@ class Calibration:
         return self.evaluate(values)["log_likelihood"]
 
 
-# ---------------------------------------------------------------- search and profile
-
-
-def _negative(cal: Calibration, params, fixed: dict[int, float]):
-    free = [i for i in range(len(params)) if i not in fixed]
-
-    def f(u):
-        u = np.atleast_1d(u)
-        values = [0.0] * len(params)
-        for i, v in fixed.items():
-            values[i] = v
-        for i, ui in zip(free, u, strict=True):
-            values[i] = params[i].value(float(np.clip(ui, 0.0, 1.0)))
-        ll = cal.loglik(values)
-        return -ll if np.isfinite(ll) else 1e300
-
-    return f, free
-
-
-def maximize(cal: Calibration, fixed: dict[int, float] | None = None) -> tuple[list[float], float]:
-    """The maximum-likelihood values of the parameters not in ``fixed``: (all values, log L)."""
-    params = cal.spec.parameters
-    opt = cal.spec.optimizer
-    f, free = _negative(cal, params, fixed or {})
-    if len(free) == 1:
-        r = optimize.minimize_scalar(f, bounds=(0.0, 1.0), method="bounded", options={"xatol": opt.xatol})
-        u = [float(r.x)]
-    else:
-        x0 = [params[i].coordinate(params[i].start) if params[i].start is not None else 0.5 for i in free]
-        r = optimize.differential_evolution(f, [(0.0, 1.0)] * len(free), seed=cal.seed, popsize=opt.popsize,
-                                            maxiter=opt.maxiter, polish=False, x0=x0, tol=1e-6)  # fmt: skip
-        u = [float(x) for x in r.x]
-    values = [0.0] * len(params)
-    for i, v in (fixed or {}).items():
-        values[i] = v
-    for i, ui in zip(free, u, strict=True):
-        values[i] = params[i].value(ui)
-    return values, cal.loglik(values)
-
-
 def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threads: int | None = None) -> dict:
     """Estimate, profile-likelihood interval, percentile ranks and their KS test (docs/calibration.md)."""
     t0 = time.perf_counter()
@@ -280,28 +241,11 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
     params = spec.parameters
     best, best_ll = maximize(cal)
     n_points = spec.optimizer.profile_points or (25 if len(params) == 1 else 9)
-    profiles = []
-    for i, p in enumerate(params):
-        grid = [p.value(u) for u in np.linspace(0.0, 1.0, n_points)]
-        lls = []
-        for g in grid:
-            if len(params) == 1:
-                lls.append(cal.loglik([g]))
-            else:
-                lls.append(maximize(cal, {i: g})[1])
-        profiles.append({"path": p.path, "values": grid, "log_likelihood": lls})
-    # the grid may find a higher point than the search did (a rough objective): take the best seen
-    seen = max(cal.evaluations.values(), key=lambda r: r["log_likelihood"])
-    moved = seen["log_likelihood"] > best_ll + 1e-9
+    results, profiles, moved = profile_likelihood(cal, best, best_ll, n_points)
     if moved:
-        best, best_ll = list(seen["values"]), seen["log_likelihood"]
+        best = [r["estimate"] for r in results]
+    best_ll = cal.loglik(best)
     rec = cal.evaluate(best)
-    results = []
-    for i, p in enumerate(params):
-        pr = profiles[i]
-        iv = profile_interval(np.asarray(pr["values"]), np.asarray(pr["log_likelihood"]), best[i], best_ll)
-        results.append({"path": p.path, "initial": cal.initial[i], "estimate": best[i], "bounds": list(p.bounds),
-                        "scale": p.scale, "interval": iv})  # fmt: skip
     obs = []
     for o, x, term in zip(spec.observations, rec["samples"], rec["terms"], strict=True):
         q = np.percentile(x, [5, 50, 95])
@@ -318,8 +262,9 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
         "parameters": results,
         "log_likelihood": best_ll,
         "estimator": estimator_statement(spec.estimator),
-        "interval_method": f"profile likelihood: 2·(log L_max − log L) ≤ {CHI2_1_95:.2f} (χ²₁ 95 %) on {n_points} "
-        "grid points over the bounds" + ("" if len(params) == 1 else ", the other parameters re-optimized at each"),
+        "interval_method": f"profile likelihood: 2·(log L_max − log L) ≤ {CHI2_1_95:.2f} (χ²₁ 95 %), bracketed on "
+        f"{n_points} grid points over the bounds and each end located by Brent's root finder"
+        + ("" if len(params) == 1 else "; the other parameters re-optimized at every point"),
         "observations": obs,
         "uniformity": {
             "test": "Kolmogorov-Smirnov, percentile ranks against U(0, 1)",

@@ -72,7 +72,8 @@ def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_l
                      threshold: float = CHI2_1_95) -> dict:  # fmt: skip
     """The contiguous range around ``best`` where 2·(log L_max − log L) ≤ threshold, on a grid of
     (value, profile log L) pairs, each end interpolated linearly between the last grid point inside
-    and the first outside; an end that reaches the grid's edge is reported open (the bound)."""
+    and the first outside (that pair is the end's ``*_bracket``, for a root finder to refine); an end
+    that reaches the grid's edge is reported open (the bound)."""
     order = np.argsort(values)
     v = np.asarray(values, float)[order]
     dev = 2.0 * (best_loglik - np.asarray(loglik, float)[order])
@@ -88,10 +89,11 @@ def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_l
             i += step
         j = i + step
         if not 0 <= j < len(v):
-            ends.append((float(v[i]), True))
+            ends.append((float(v[i]), True, None))
             continue
         d0, d1 = dev[i], dev[j]
         frac = 1.0 if not np.isfinite(d1) else (threshold - d0) / (d1 - d0)
-        ends.append((float(v[i] + frac * (v[j] - v[i])), False))
-    (lo, lo_open), (hi, hi_open) = ends
-    return {"low": lo, "high": hi, "low_at_bound": lo_open, "high_at_bound": hi_open, "threshold": threshold}
+        ends.append((float(v[i] + frac * (v[j] - v[i])), False, (float(v[i]), float(v[j]))))
+    (lo, lo_open, lo_br), (hi, hi_open, hi_br) = ends
+    return {"low": lo, "high": hi, "low_at_bound": lo_open, "high_at_bound": hi_open, "threshold": threshold,
+            "low_bracket": lo_br, "high_bracket": hi_br}  # fmt: skip
