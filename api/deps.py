@@ -10,8 +10,6 @@ key that may not do this.
 
 from __future__ import annotations
 
-import threading
-import time
 from typing import Annotated
 
 from fastapi import Depends, Path, Request, Security
@@ -26,12 +24,12 @@ from archive.store import Archive
 API_KEY_HEADER = "X-API-Key"
 _api_key = APIKeyHeader(name=API_KEY_HEADER, auto_error=False, description="an API key from `sledyne apikey create`")
 _CHALLENGE = {"WWW-Authenticate": f'ApiKey header="{API_KEY_HEADER}"'}
-_VERIFIED_TTL_S = 10.0  # a revoked key keeps working for at most this long (status polls stay cheap)
 
 
 # The dependencies are coroutines: FastAPI runs a plain ``def`` dependency in its thread pool, a
 # thread hop per dependency per request that cost a status poll more than its database queries.
-# Nothing here blocks except a key's database check, which goes to the pool itself.
+# Nothing here blocks except a key's database check (on every request: revocation is immediate),
+# which goes to the pool itself.
 
 
 async def get_settings(request: Request) -> ApiSettings:
@@ -46,34 +44,11 @@ async def get_celery(request: Request):
     return request.app.state.celery
 
 
-class _VerifiedKeys:
-    """Recently verified keys (by hash of the key, never the key itself) → caller."""
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._cache: dict[str, tuple[float, keys.Caller | None]] = {}
-
-    async def caller(self, archive: Archive, key: str) -> keys.Caller | None:
-        from archive.identity import sha256_hex
-
-        digest = sha256_hex(key.encode("utf-8", "replace"))
-        now = time.monotonic()
-        with self._lock:
-            hit = self._cache.get(digest)
-        if hit is not None and now - hit[0] < _VERIFIED_TTL_S:
-            return hit[1]
-        found = await run_in_threadpool(keys.verify, archive.engine, key)
-        with self._lock:
-            if len(self._cache) > 10_000:
-                self._cache.clear()
-            self._cache[digest] = (now, found)
-        return found
-
-
 async def _presented(request: Request, key: str | None) -> keys.Caller | None:
     if not key:
         return None
-    caller = await request.app.state.verified_keys.caller(request.app.state.archive, key)
+    # Verified on every request, never cached: a revoked key is refused at once by every API process.
+    caller = await run_in_threadpool(keys.verify, request.app.state.archive.engine, key)
     if caller is None:
         raise Problem(401, "Unauthorized", "unknown or revoked API key", kind="unauthorized", headers=_CHALLENGE)
     return caller

@@ -3,7 +3,8 @@
 A key is ``sk_<prefix>_<secret>`` with 192 random bits of secret; the database keeps its SHA-256
 and the prefix (to list and revoke keys by). A plain hash suffices: a key is random and long, so
 no dictionary or brute-force attack on a leaked hash is feasible, and a slow password hash would
-only slow every request. Keys are looked up by hash; revoked keys stop working at once.
+only slow every request. Keys are looked up by hash on every request (no cache): a revoked key stops working at once,
+in every API process.
 
 Scopes: ``write`` keys may upload, submit, cancel and delete (what they own) and read; ``read``
 keys only read — which matters when the deployment makes reading key-protected too.
@@ -15,7 +16,7 @@ import secrets
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 
-from sqlalchemy import Engine, select, update
+from sqlalchemy import Engine, bindparam, select, update
 from sqlalchemy.orm import Session
 
 from api.tables import ApiKey, ensure
@@ -63,20 +64,34 @@ def create_key(engine: Engine, owner: str, scope: str = "write") -> tuple[str, K
     return key, KeyInfo(prefix, owner, scope, now, None, None)
 
 
+# Built once (SQLAlchemy's statement construction costs more than SQLite's lookup itself).
+_LIVE_KEY = select(ApiKey.owner, ApiKey.scope, ApiKey.prefix, ApiKey.last_used_at).where(
+    ApiKey.key_hash == bindparam("digest"), ApiKey.revoked_at.is_(None)
+)
+
+
 def verify(engine: Engine, key: str) -> Caller | None:
-    """The caller a presented key belongs to; None for an unknown or revoked key."""
+    """The caller a presented key belongs to; None for an unknown or revoked key.
+
+    Asked on every request, in every API process, with no cache: a revocation (a row update, from any
+    process or ``sledyne apikey revoke``) refuses the key's very next request everywhere. It is one
+    lookup by a unique index (0.1 ms on SQLite; docs/service.md), plus a write at most once a minute
+    per key to record its use."""
     digest = sha256_hex(key.encode("utf-8", "replace"))
-    with Session(engine) as s:
-        row = s.scalars(select(ApiKey).where(ApiKey.key_hash == digest, ApiKey.revoked_at.is_(None))).one_or_none()
-        if row is None:
-            return None
-        caller = Caller(row.owner, row.scope, row.prefix)
-        last = row.last_used_at
+    with engine.connect() as connection:
+        row = connection.execute(_LIVE_KEY, {"digest": digest}).one_or_none()
+    if row is None:
+        return None
+    caller = Caller(row.owner, row.scope, row.prefix)
     now = datetime.now(UTC)
-    if last is None or now - last > _LAST_USED_RESOLUTION:
+    if row.last_used_at is None or now - _utc(row.last_used_at) > _LAST_USED_RESOLUTION:
         with Session(engine.execution_options(archive_write=True)) as s, s.begin():
             s.execute(update(ApiKey).where(ApiKey.key_hash == digest).values(last_used_at=now))
     return caller
+
+
+def _utc(value: datetime) -> datetime:
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
 
 
 def list_keys(engine: Engine) -> list[KeyInfo]:

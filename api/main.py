@@ -17,7 +17,6 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.routing import APIRoute
 
 from api import problems, tables
-from api.deps import _VerifiedKeys
 from api.queue import make_client
 from api.routes import environments, health, jobs, models, results, runs, studies
 from api.settings import API_PREFIX, ApiSettings
@@ -57,7 +56,6 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.archive = archive
     app.state.celery = make_client(settings)
-    app.state.verified_keys = _VerifiedKeys()
     problems.install(app)
     for module in (health, models, studies, jobs, results, environments, runs):
         app.include_router(module.router, prefix=API_PREFIX)

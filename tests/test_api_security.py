@@ -100,8 +100,9 @@ def test_the_migration_keeps_every_row_and_stops_reuse(settings):
 def _failed_run(client, key: str, monkeypatch) -> tuple[int, int]:
     """A study of alice's with one run failed in the worker's code path by an exception whose message
     names a server path."""
-    import archive.execute
     from service_support import http_study
+
+    import archive.execute
 
     def broken(*_, **__):
         open("/srv/sledyne-secret/arrays/missing.h5")  # noqa: SIM115 - raises
@@ -141,3 +142,30 @@ def test_run_errors_are_summaries_for_readers_and_whole_for_owners(api, monkeypa
     job_error = _error(store, store.get_study(study_id))  # what a failed job shows anyone
     assert "/srv/" not in str(job_error)
     assert job_error["failed_runs"][0]["detail"].endswith("'…/missing.h5'")
+
+
+# --- revocation is immediate, in every API process --------------------------------------------------------
+
+
+def test_a_revoked_key_is_refused_at_once_by_another_api_process(tmp_path):
+    """Two API applications on one archive (two server processes): a key revoked through one (or the
+    CLI) is refused by the other's very next request — there used to be a 10 s cache per process."""
+    from fastapi.testclient import TestClient
+    from service_support import RecordingBroker, api_settings
+
+    from api.keys import create_key, revoke
+    from api.main import create_app
+
+    apps = [create_app(api_settings(tmp_path / "data")) for _ in range(2)]
+    for app in apps:
+        app.state.celery = RecordingBroker(app.state.settings)
+    key, info = create_key(apps[0].state.archive.engine, "alice")
+    with TestClient(apps[0]) as first, TestClient(apps[1]) as second:
+        for client in (first, second):
+            assert client.get("/api/v1/models", headers={"X-API-Key": key}).status_code == 200
+        assert revoke(apps[1].state.archive.engine, info.prefix)
+        for client in (first, second):
+            r = client.get("/api/v1/models", headers={"X-API-Key": key})
+            assert r.status_code == 401, r.text
+            assert r.headers["content-type"] == "application/problem+json"
+            assert r.json()["detail"] == "unknown or revoked API key"
