@@ -16,7 +16,7 @@ from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 from fastapi.routing import APIRoute
 
-from api import problems, tables
+from api import origins, problems, tables
 from api.queue import make_client
 from api.routes import environments, health, jobs, models, results, runs, studies
 from api.settings import API_PREFIX, ApiSettings
@@ -57,6 +57,8 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     app.state.archive = archive
     app.state.celery = make_client(settings)
     problems.install(app)
+    # Only the names the API is served as (DNS rebinding), and only these pages' scripts (CORS).
+    origins.install(app, allowed_hosts=settings.allowed_hosts, cors_origins=settings.cors_origins)
     for module in (health, models, studies, jobs, results, environments, runs):
         app.include_router(module.router, prefix=API_PREFIX)
     app.openapi = lambda: _openapi(app)

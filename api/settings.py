@@ -25,15 +25,29 @@ and refused beyond these (422 naming the field that drives it, and the limit):
                                             solver.units; the sled record is 2 885 m/s)
     SLEDYNE_MAX_ROUGHNESS_M       1.0       a profile's vmax / heights, m (likewise; the thesis: 0.1 in)
     SLEDYNE_MAX_LOAD              1e9       |thrust|, |drag|, |lift| in the model's force unit (lbf or N)
+
+Who may reach the API from where (``api.origins``; docs/service.md, "A shared deployment"):
+
+    SLEDYNE_ALLOWED_HOSTS         127.0.0.1,localhost,::1   Host header names served (any port); others
+                                            are refused with 400 (DNS rebinding); ``*.example.org``
+                                            for a domain, ``*`` for any
+    SLEDYNE_CORS_ORIGINS          http://127.0.0.1:*,http://localhost:*,http://[::1]:*   browser
+                                            origins (scheme://host[:port], ``:*`` any port) allowed to
+                                            call the API from their pages; empty for none
 """
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Annotated
+
+from pydantic import Field, field_validator
+from pydantic_settings import NoDecode
 
 from archive.settings import QueueSettings
 
 API_PREFIX = "/api/v1"
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+LOOPBACK_ORIGINS = ("http://127.0.0.1:*", "http://localhost:*", "http://[::1]:*")
 
 
 class ApiSettings(QueueSettings):
@@ -52,3 +66,13 @@ class ApiSettings(QueueSettings):
     max_velocity_m_s: float = Field(10_000.0, gt=0)
     max_roughness_m: float = Field(1.0, gt=0)
     max_load: float = Field(1e9, gt=0)
+    # Comma-separated in the environment (NoDecode: not JSON).
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(default_factory=lambda: list(LOOPBACK_HOSTS))
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=lambda: list(LOOPBACK_ORIGINS))
+
+    @field_validator("allowed_hosts", "cors_origins", mode="before")
+    @classmethod
+    def _comma_separated(cls, value):
+        if isinstance(value, str):
+            return [part.strip() for part in value.split(",") if part.strip()]
+        return value

@@ -58,6 +58,8 @@ class RecordingBroker:
 def api_settings(data_dir: Path, **kw):
     from api.settings import ApiSettings
 
+    # TestClient's requests name the host "testserver": allowed beside the loopback names.
+    kw.setdefault("allowed_hosts", ["127.0.0.1", "localhost", "::1", "testserver"])
     return ApiSettings(data_dir=data_dir, broker_url="redis://127.0.0.1:9/0", **kw)
 
 

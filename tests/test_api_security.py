@@ -169,3 +169,76 @@ def test_a_revoked_key_is_refused_at_once_by_another_api_process(tmp_path):
             assert r.status_code == 401, r.text
             assert r.headers["content-type"] == "application/problem+json"
             assert r.json()["detail"] == "unknown or revoked API key"
+
+
+# --- Host allow-list and CORS ---------------------------------------------------------------------------
+
+
+@pytest.fixture
+def loopback(tmp_path):
+    """An API with the default allow-lists (loopback only), and a TestClient addressing it as 127.0.0.1."""
+    from fastapi.testclient import TestClient
+    from service_support import RecordingBroker
+
+    from api.main import create_app
+    from api.settings import ApiSettings
+
+    app = create_app(ApiSettings(data_dir=tmp_path / "data", broker_url="redis://127.0.0.1:9/0"))
+    app.state.celery = RecordingBroker(app.state.settings)
+    with TestClient(app, base_url="http://127.0.0.1:8000") as client:
+        yield client
+
+
+def test_only_loopback_host_names_are_served_by_default(loopback):
+    for host in ("127.0.0.1:8000", "localhost", "LOCALHOST:8123", "[::1]:8000", "127.0.0.1"):
+        assert loopback.get("/api/v1/health", headers={"Host": host}).status_code == 200, host
+    for host in ("evil.example.com", "evil.example.com:8000", "127.0.0.1.evil.example", "[::2]", "", "a b"):
+        r = loopback.get("/api/v1/models", headers={"Host": host})
+        assert r.status_code == 400, host
+        assert r.headers["content-type"] == "application/problem+json"
+        assert r.json()["type"] == "urn:sledyne:problem:host-not-allowed"
+        assert "SLEDYNE_ALLOWED_HOSTS" in r.json()["detail"]
+
+
+def test_cors_allows_loopback_pages_only_by_default(loopback):
+    for origin in ("http://127.0.0.1:8080", "http://localhost:3000", "http://[::1]:8080", "http://localhost"):
+        r = loopback.get("/api/v1/health", headers={"Origin": origin})
+        assert r.headers.get("access-control-allow-origin") == origin, origin
+        pre = loopback.options(
+            "/api/v1/studies",
+            headers={"Origin": origin, "Access-Control-Request-Method": "POST",
+                     "Access-Control-Request-Headers": "x-api-key, content-type"},
+        )  # fmt: skip
+        assert pre.status_code == 200, origin
+        assert "x-api-key" in pre.headers["access-control-allow-headers"].lower()
+        assert "access-control-allow-credentials" not in pre.headers
+    for origin in ("https://evil.example.com", "http://127.0.0.1.evil.example", "http://localhost.evil:80"):
+        r = loopback.get("/api/v1/health", headers={"Origin": origin})
+        assert "access-control-allow-origin" not in r.headers, origin
+        pre = loopback.options("/api/v1/studies", headers={"Origin": origin, "Access-Control-Request-Method": "POST"})
+        assert pre.status_code == 400, origin
+
+
+def test_hosts_and_origins_are_settings(tmp_path, monkeypatch):
+    from fastapi.testclient import TestClient
+
+    from api.main import create_app
+    from api.settings import ApiSettings
+
+    monkeypatch.setenv("SLEDYNE_ALLOWED_HOSTS", "sled.example.org, *.range.example.org")
+    monkeypatch.setenv("SLEDYNE_CORS_ORIGINS", "https://sled.example.org")
+    settings = ApiSettings(data_dir=tmp_path / "data", broker_url="redis://127.0.0.1:9/0")
+    assert settings.allowed_hosts == ["sled.example.org", "*.range.example.org"]
+    assert settings.cors_origins == ["https://sled.example.org"]
+    with TestClient(create_app(settings), base_url="https://sled.example.org") as client:
+        assert client.get("/api/v1/health").status_code == 200
+        assert client.get("/api/v1/health", headers={"Host": "a.range.example.org"}).status_code == 200
+        assert client.get("/api/v1/health", headers={"Host": "127.0.0.1:8000"}).status_code == 400
+        ok = client.get("/api/v1/health", headers={"Origin": "https://sled.example.org"})
+        assert ok.headers["access-control-allow-origin"] == "https://sled.example.org"
+        assert (
+            "access-control-allow-origin"
+            not in client.get("/api/v1/health", headers={"Origin": "http://localhost:8080"}).headers
+        )
+    monkeypatch.setenv("SLEDYNE_CORS_ORIGINS", "")
+    assert ApiSettings(data_dir=tmp_path / "data").cors_origins == []
