@@ -6,6 +6,10 @@
 #
 # Workers on other machines join by pointing SLEDYNE_BROKER_URL and SLEDYNE_DATABASE_URL here and
 # mounting the same array store at SLEDYNE_DATA_DIR (docs/service.md).
+#
+# The API and the viewer are published on this host's loopback only (plain HTTP, keys in a header):
+# for a shared deployment put a TLS reverse proxy in front and set SLEDYNE_ALLOWED_HOSTS and
+# SLEDYNE_CORS_ORIGINS to its name (docs/service.md, "A shared deployment: TLS in front").
 
 x-sledyne: &sledyne
   build: .
@@ -56,8 +60,13 @@ services:
   api:
     <<: *sledyne
     command: ["sledyne", "serve", "--host", "0.0.0.0", "--port", "8000", "--workers", "2", "--no-viewer"]
+    environment:
+      <<: *sledyne-env
+      # The names the API answers to: loopback (the published port, the health check) and "api" (the
+      # viewer's container calls it so). Add the proxy's public name for a shared deployment.
+      SLEDYNE_ALLOWED_HOSTS: "127.0.0.1,localhost,::1,api"
     ports:
-      - "8000:8000"
+      - "127.0.0.1:8000:8000"  # this host only; a TLS proxy publishes it further
     healthcheck:
       test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/v1/health', timeout=3)"]
       interval: 10s
@@ -80,7 +89,7 @@ services:
     <<: *sledyne
     command: ["sledyne", "view", "--host", "0.0.0.0", "--port", "8080", "--api", "http://api:8000"]
     ports:
-      - "8080:8080"
+      - "127.0.0.1:8080:8080"  # this host only, like the API
     depends_on:
       api:
         condition: service_healthy

@@ -69,12 +69,27 @@ def test_sledyne_commands_parse_with_our_cli():
 
 def test_ports_and_urls_agree():
     api = parse(sledyne_commands()["api"][1:])
-    assert f"{api.port}:{api.port}" in SERVICES["api"]["ports"]
+    assert f"127.0.0.1:{api.port}:{api.port}" in SERVICES["api"]["ports"]
     assert f"127.0.0.1:{api.port}/api/v1/health" in json.dumps(SERVICES["api"]["healthcheck"]["test"])
     viewer = sledyne_commands()["viewer"]
     assert viewer[viewer.index("--api") + 1] == f"http://api:{api.port}"
     port = viewer[viewer.index("--port") + 1]
-    assert f"{port}:{port}" in SERVICES["viewer"]["ports"]
+    assert f"127.0.0.1:{port}:{port}" in SERVICES["viewer"]["ports"]
+
+
+def test_published_ports_are_loopback_and_the_api_answers_to_its_callers():
+    """Plain HTTP is published on the host's loopback only (a TLS proxy publishes it further); the API
+    allows the Host names it is called by: loopback (its health check) and "api" (the viewer)."""
+    from api.settings import ApiSettings
+
+    for name, service in SERVICES.items():
+        for published in service.get("ports", []):
+            assert str(published).startswith("127.0.0.1:"), (name, published)
+    env = SERVICES["api"]["environment"]
+    hosts = ApiSettings.model_validate({"allowed_hosts": env["SLEDYNE_ALLOWED_HOSTS"]}).allowed_hosts
+    viewer = sledyne_commands()["viewer"]
+    assert viewer[viewer.index("--api") + 1].split("//")[1].split(":")[0] in hosts
+    assert "127.0.0.1" in hosts
 
 
 def test_environment_names_settings_and_services():
