@@ -138,6 +138,11 @@ def test_profile_interval_of_a_gaussian_likelihood():
     half = math.sqrt(CHI2_1_95) * 0.1
     assert iv["low"] == pytest.approx(1 - half, abs=1e-3) and iv["high"] == pytest.approx(1 + half, abs=1e-3)
     assert not iv["low_at_bound"] and not iv["high_at_bound"]
+    assert iv["contiguous"]
+    rough = ll.copy()
+    rough[(v > 1.05) & (v < 1.1)] -= 50.0  # a spike outside the threshold inside the region
+    hull = profile_interval(v, rough, 1.0, 0.0)
+    assert not hull["contiguous"] and hull["high"] == pytest.approx(1 + half, abs=1e-3)
     open_iv = profile_interval(v[v <= 1.1], ll[v <= 1.1], 1.0, 0.0)
     assert open_iv["high_at_bound"] and open_iv["high"] == pytest.approx(1.1)
 

@@ -256,6 +256,10 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
     ranks = [r["percentile"] for r in obs]
     ks = stats.kstest(ranks, "uniform")
     notes = list(rec["notes"]) + ([cal.seed_note] if cal.seed_note else [])
+    for r in results:
+        if not r["interval"]["contiguous"]:
+            notes.append(f"{r['path']}: the profile is rough (points outside the threshold lie between points inside "
+                         "it): the interval is their hull; a larger ensemble smooths the objective")  # fmt: skip
     if moved:
         notes.append("the profile grid found a higher likelihood than the search; the estimate is that grid point")
     return {

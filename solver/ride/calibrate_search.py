@@ -70,6 +70,9 @@ def profile_likelihood(cal, best: list[float], best_ll: float, n_points: int):
     for i, p in enumerate(params):
         grid = [p.value(u) for u in np.linspace(0.0, 1.0, n_points)]
         profiles.append({"path": p.path, "values": grid, "log_likelihood": [profile(i, g) for g in grid]})
+    if len(params) == 1:  # every point evaluated (the search's too) is a point of the profile
+        profiles[0]["values"] = [r["values"][0] for r in cal.evaluations.values()]
+        profiles[0]["log_likelihood"] = [r["log_likelihood"] for r in cal.evaluations.values()]
     seen = max(cal.evaluations.values(), key=lambda r: r["log_likelihood"])
     moved = seen["log_likelihood"] > best_ll + 1e-9
     if moved:

@@ -70,8 +70,9 @@ def percentile_rank(y: float, sample: np.ndarray) -> float:
 
 def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_loglik: float,
                      threshold: float = CHI2_1_95) -> dict:  # fmt: skip
-    """The contiguous range around ``best`` where 2·(log L_max − log L) ≤ threshold, on a grid of
-    (value, profile log L) pairs, each end interpolated linearly between the last grid point inside
+    """The range of the points where 2·(log L_max − log L) ≤ threshold (their hull: on a rough
+    profile the points inside need not be contiguous, ``contiguous`` says whether they are), on a
+    grid of (value, profile log L) pairs and ``best``, each end interpolated linearly between the outermost point inside
     and the first outside (that pair is the end's ``*_bracket``, for a root finder to refine); an end
     that reaches the grid's edge is reported open (the bound)."""
     order = np.argsort(values)
@@ -79,14 +80,13 @@ def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_l
     dev = 2.0 * (best_loglik - np.asarray(loglik, float)[order])
     dev = np.where(np.isfinite(dev), dev, np.inf)
     i0 = int(np.searchsorted(v, best))
-    # the grid point nearest the best inside the region starts the walk (the best itself is inside)
     v = np.insert(v, i0, best)
     dev = np.insert(dev, i0, 0.0)
+    inside = np.flatnonzero(dev <= threshold)  # the best is one of them
+    first, last = int(inside[0]), int(inside[-1])
+    contiguous = len(inside) == last - first + 1
     ends = []
-    for step in (-1, 1):
-        i = i0
-        while 0 <= i + step < len(v) and dev[i + step] <= threshold:
-            i += step
+    for i, step in ((first, -1), (last, 1)):
         j = i + step
         if not 0 <= j < len(v):
             ends.append((float(v[i]), True, None))
@@ -96,4 +96,4 @@ def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_l
         ends.append((float(v[i] + frac * (v[j] - v[i])), False, (float(v[i]), float(v[j]))))
     (lo, lo_open, lo_br), (hi, hi_open, hi_br) = ends
     return {"low": lo, "high": hi, "low_at_bound": lo_open, "high_at_bound": hi_open, "threshold": threshold,
-            "low_bracket": lo_br, "high_bracket": hi_br}  # fmt: skip
+            "contiguous": contiguous, "low_bracket": lo_br, "high_bracket": hi_br}  # fmt: skip
