@@ -109,8 +109,18 @@ def _reduce_if_lost(celery, study: StudyRecord) -> None:
 
 
 def _error(archive: Archive, study: StudyRecord) -> dict:
-    """The failure as a problem document: how many runs failed, and the first few reasons."""
+    """The failure as a problem document: how many runs failed, and the first few reasons; a study
+    whose runs all succeeded but whose every ride diverged says so (``archive.reduce``)."""
     failed = archive.study_runs(study.id, status=RunStatus.FAILED)
+    diverged = (study.error or {}).get("diverged_realizations") if isinstance(study.error, dict) else None
+    if not failed and diverged is not None:
+        return {
+            "type": "urn:sledyne:problem:rides-diverged",
+            "title": "Every ride of the study diverged",
+            "detail": f"{diverged} of {study.error.get('realizations')} realizations diverged (see each run's "
+            "divergence: where and why); the tables hold no peaks",
+            "failed_runs": [],
+        }
     reasons = []
     for member in failed[:5]:
         error = member.run.error or {}

@@ -202,6 +202,8 @@ def test_a_study_whose_rides_all_diverged_is_failed_and_its_job_agrees(api):
     job, study, listed, tables = _ride_out(client, h, doc)
     assert job["status"] == study["status"] == listed == "failed"
     assert tables["outcome"] == {"status": "failed", "realizations": 8, "diverged": 8, "failed_runs": 0}
+    assert job["error"]["title"] == "Every ride of the study diverged"
+    assert job["error"]["detail"].startswith("8 of 8 realizations diverged")
 
 
 def test_a_study_that_rode_is_succeeded_with_its_counts(api):
