@@ -260,6 +260,10 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
         if not r["interval"]["contiguous"]:
             notes.append(f"{r['path']}: the profile is rough (points outside the threshold lie between points inside "
                          "it): the interval is their hull; a larger ensemble smooths the objective")  # fmt: skip
+    top = max(r["log_likelihood"] for r in cal.evaluations.values())
+    if top > best_ll + 1e-9:
+        notes.append(f"a point evaluated while locating the interval has log L higher by {top - best_ll:.3g} "
+                     "(a rough objective); the estimate is the search's")  # fmt: skip
     if moved:
         notes.append("the profile grid found a higher likelihood than the search; the estimate is that grid point")
     return {
