@@ -9,6 +9,7 @@ button (a tunnel to viser's public relay) is off.
 
 from __future__ import annotations
 
+import logging
 import sys
 import threading
 import time
@@ -136,11 +137,33 @@ def open_backend(*, data_dir: str | None = None, api_url: str | None = None) -> 
     return LocalBackend(Path(data_dir or "./sledyne-data"))
 
 
-def serve(host: str, port: int, *, data_dir: str | None = None, api_url: str | None = None) -> None:
-    """Serve the viewer until interrupted (blocking)."""
+class _NoHandshakeFailures(logging.Filter):
+    """A connection that closes before its request (a port probe, a health check, a browser's
+    preconnect) is no error: websockets logs it with a traceback; viser filters that only after its
+    first HTTP request, so a probe at start printed one."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.getMessage() not in ("opening handshake failed", "connection rejected (200 OK)")
+
+
+def _quiet_handshake_failures() -> None:
+    server = logging.getLogger("websockets.server")
+    if not any(isinstance(f, _NoHandshakeFailures) for f in server.filters):
+        server.addFilter(_NoHandshakeFailures())
+
+
+def serve(
+    host: str, port: int, *, data_dir: str | None = None, api_url: str | None = None, exact_port: bool = False
+) -> None:
+    """Serve the viewer until interrupted (blocking). viser moves to the next free port when ``port`` is
+    taken: said so here, or refused with ``exact_port`` (``sledyne serve``, which printed the address)."""
+    _quiet_handshake_failures()
     viewer = Viewer(open_backend(data_dir=data_dir, api_url=api_url), host=host, port=port, verbose=False)
     if viewer.port != port and port != 0:
-        print(f"sledyne view: port {port} is taken; serving on {viewer.port} instead")
+        if exact_port:
+            viewer.stop()
+            raise OSError(f"viewer port {port} is in use (viser found {viewer.port} free); choose another")
+        print(f"sledyne view: port {port} is taken; serving on {viewer.port} instead", flush=True)
     print(f"sledyne viewer at {viewer.url} ({viewer.backend.describe()}); Ctrl-C stops it", flush=True)
     try:
         while True:
