@@ -322,3 +322,35 @@ def test_new_study_form_shows_why_it_was_refused(session):
     panel.stiffness.value = "-5"
     panel._submit()  # the spec's own validation, word for word
     assert panel.status.content.startswith("⚠ base.slippers.stiffness: Input should be greater than 0")
+
+
+def test_the_deformation_tab_rides_a_case_of_its_own(session):
+    ride = session.panels["Ride"]
+    panel = session.panels["Deformation"]
+    shown = ride.replay.inputs.case
+    assert panel.ride_case.value.startswith(f"case {shown}:")  # it follows the Ride tab …
+    other = next(o for o in panel.ride_case.options if not o.startswith(f"case {shown}:"))
+    panel.ride_case.value = other
+    panel._ride_here()  # … and loads another case's ride without the Ride tab
+    index = int(other.split(":")[0].split()[1])
+    assert panel.replay.inputs.case == index and ride.replay.inputs.case == shown
+    arrays = panel.studies.data.cases[index].arrays
+    for s, name in enumerate(panel.studies.data.slippers):
+        assert panel.cases[name].strain_energy == pytest.approx(arrays["strain_energy"][0, s], rel=1e-9)
+
+
+def test_the_ride_tab_overlays_another_cases_ride(session):
+    panel = session.panels["Ride"]
+    shown = panel.replay.inputs.case
+    other = next(o for o in panel.compare.options[1:] if not o.startswith(f"case {shown}:"))
+    panel.compare.value = other  # on_update: ride again, both drawn
+    try:
+        label, o = panel.compared()
+        chart = panel.forces.handle
+        assert [s["label"] for s in chart.series[5:9]] == [f"{n} ({label})" for n in ("F1", "F2", "A1", "A2")]
+        at = np.searchsorted(o.history.t, chart.data[0])  # the other ride has the same steps (same h)
+        names = [s.name for s in o.system.slippers]
+        for j, n in enumerate(("F1", "F2", "A1", "A2")):
+            np.testing.assert_array_equal(chart.data[5 + j], o.history.total[at, names.index(n)])
+    finally:
+        panel.compare.value = panel.compare.options[0]

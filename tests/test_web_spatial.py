@@ -125,7 +125,8 @@ def test_the_cg_charts_are_the_rides_rigid_motion(ride):
     assert "[mrad]" in rotation.title
     at = np.searchsorted(rp.history.t, rotation.data[0])
     for col, a in zip(rotation.data[1:4], (2, 3, 4), strict=True):
-        np.testing.assert_allclose(col, 1e3 * rb[at, a], rtol=1e-15)
+        # the chart sends |values| ≤ 1e-9 of the column's largest as 0 (web.charts: no "-0" on hover)
+        np.testing.assert_allclose(col, 1e3 * rb[at, a], rtol=1e-15, atol=1e-9 * np.abs(col).max())
         assert np.max(col) == np.max(1e3 * rb[:, a])  # every extreme drawn
     # The summary is the rigid part of the slipper motions: the rigid field it spans reproduces the
     # slippers' vertical travel to within their (small) elastic share.
@@ -146,9 +147,10 @@ def test_the_contact_charts_follow_each_slippers_railhead(ride):
         assert chart.handle.title.startswith(f"A1 {direction}")
         at = np.searchsorted(h.t, d[0])  # the drawn steps: each bucket's extremes, every step in the window
         np.testing.assert_array_equal(h.t[at], d[0])
-        np.testing.assert_array_equal(d[1], h.contacts[at, c, W_RAIL])
+        rail = h.contacts[at, c, W_RAIL]  # the chart zeroes |values| ≤ 1e-9 of its largest (no "-0" on hover)
+        np.testing.assert_allclose(d[1], rail, rtol=0, atol=1e-9 * np.abs(rail).max())
         np.testing.assert_allclose(d[2] - d[1], contact.half_gap, rtol=1e-12)
-        np.testing.assert_array_equal(d[4], h.eta[at, contact.dof])
+        np.testing.assert_allclose(d[4], h.eta[at, contact.dof], rtol=0, atol=1e-9 * np.abs(d[4]).max())
         np.testing.assert_array_equal(d[5], h.contacts[at, c, W_STATE])
         assert d[4].max() == h.eta[:, contact.dof].max() and d[4].min() == h.eta[:, contact.dof].min()
         assert set(np.unique(d[5])) <= {-1.0, 0.0, 1.0}
@@ -291,7 +293,7 @@ def test_the_study_panel_offers_the_lateral_peaks(session, archive_dir):
     assert f"{lateral[:, s].mean():,.0f}" in panel.table.content
     hist = panel.histogram.handle
     assert sum(hist.data[1][1::2]) == 3  # three realizations (of F1, the first slipper drawn)
-    assert hist.title.startswith("peak lateral force |F_y|: histogram of 3 realizations")
+    assert hist.title.startswith("Histogram of peak lateral force")
     panel._export()
     rows = list(csv.reader(io.StringIO(session.downloads[f"study{data.id}-results.csv"].decode())))
     col = rows[0].index("A1 peak lateral force |F_y| [lbf]")

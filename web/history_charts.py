@@ -61,3 +61,14 @@ def _nearest(rows: np.ndarray, k: int) -> int:
     if rows[i] != k and i > 0 and abs(rows[i - 1] - k) < abs(rows[i] - k):
         i -= 1
     return i
+
+
+def with_comparison(data: list, series: list, t: np.ndarray, other_t: np.ndarray, columns, names, label: str) -> None:
+    """Append another ride's columns (one per name) to a chart's ``data`` and ``series``, dashed in
+    each name's colour: on this ride's steps (the same steps when the two rides share h, else
+    interpolated, and labelled so)."""
+    same = len(other_t) == len(t) and np.array_equal(other_t, t)
+    for name, column in zip(names, columns, strict=True):
+        data.append(np.asarray(column) if same else np.interp(t, other_t, column))
+        words = label if same else f"{label}, interpolated"
+        series.append(charts.line(f"{name} ({words})", charts.color(name), width=1.0, dash=(5, 3)))

@@ -23,7 +23,8 @@ import numpy as np
 from web import charts, colormap
 from web.export import csv_bytes
 from web.panels.base import Panel
-from web.replay import Replay
+from web.panels.pickers import StudyPicker
+from web.replay import Replay, replay
 from web.session import LoadedModel, Session
 from web.structure import StructureGeometry, build_geometry, element_volumes
 from web.surfaces import element_fringe, line_colors, segment_fringe, segment_points, unlit_glb
@@ -45,7 +46,12 @@ class DeformationPanel(Panel):
         self.volumes: dict[int, float] = {}
         self._ghost_of: StructureGeometry | None = None  # the geometry the undeformed lines show
         self.fringe: tuple[np.ndarray, np.ndarray] | None = None  # drawn triangles (T, 3, 3), their colours (T, 3)
-        self.status = gui.add_markdown("Pick a ride in the **Ride** tab: its slipper peaks are the load cases.")
+        self.studies = StudyPicker(self, on_pick=self._show_study, ridden_only=True,
+                                   empty="No studies in the archive yet: submit one in **New study**.")  # fmt: skip
+        self.ride_case = gui.add_dropdown("Case", ("(none)",), hint="the study case whose ride is loaded")
+        self.realization = gui.add_number("Realization", 0, min=0, max=0, step=1)
+        self.load = gui.add_button("Load this ride's peaks", icon="player-play", hint="ride it again here")
+        self.status = gui.add_markdown("Pick a ride here or in the **Ride** tab: its slipper peaks are the load cases.")
         self.case = gui.add_dropdown("Load case", ("(none)",), hint="the inertial loads at this slipper's peak")
         self.exaggeration = gui.add_slider(
             "Exaggeration [%]", min=0.5, max=30.0, step=0.5, initial_value=6.0,
@@ -60,9 +66,57 @@ class DeformationPanel(Panel):
         self.choices.on_change(self.exaggeration, lambda user: self._draw(user=user))
         self.undeformed.on_update(lambda _: self._toggle_undeformed())
         self.export.on_click(lambda _: self._export())
-        session.subscribe("ride", self._on_ride)
+        self.choices.on_change(self.ride_case, lambda user: self._pick_ride_case())
+        self.load.on_click(lambda _: self._ride_here())
+        session.subscribe("ride", self._follow_ride)
         session.subscribe("tab", self._on_tab)
         session.on_repick(self.case, lambda: self._draw(user=True))
+
+    def start(self) -> None:
+        self.studies.refresh()
+
+    # ---- its own ride: a study case and realization, or the Ride tab's
+
+    def _show_study(self, entry, data) -> None:
+        cases = [c for c in data.cases if c.realizations]
+        self.choices.refill(self.ride_case, [c.label for c in cases] or ["(none)"])
+        self._pick_ride_case()
+
+    def _ride_case(self):
+        data = self.studies.data
+        return None if data is None else next((c for c in data.cases if c.label == self.ride_case.value), None)
+
+    def _pick_ride_case(self) -> None:
+        case = self._ride_case()
+        if case is not None:
+            with self.choices.quiet(self.realization):
+                self.realization.max = max(case.realizations - 1, 0)
+                self.realization.value = min(int(self.realization.value), case.realizations - 1)
+
+    def _ride_here(self) -> None:
+        """Ride the picked case and realization again (the Ride tab keeps its own)."""
+        case, data = self._ride_case(), self.studies.data
+        if case is None or data is None:
+            return
+        self.status.content = f"Riding case {case.index}, realization {int(self.realization.value)} again …"
+        try:
+            rp = replay(self.session.backend.ride_inputs(data.id, case.index, int(self.realization.value)))
+        except Exception as exc:  # the backend's or the solver's words
+            self.status.content = f"⚠ {exc}"
+            return
+        self._on_ride(rp)
+
+    def _follow_ride(self, rp: Replay) -> None:
+        """The Ride tab rode one: show it, and put this tab's pickers on it."""
+        data = self.studies.data
+        if data is not None and data.id == rp.inputs.study_id:
+            label = next((c.label for c in data.cases if c.index == rp.inputs.case), None)
+            if label in self.ride_case.options:
+                with self.choices.quiet(self.ride_case, self.realization):
+                    self.ride_case.value = label
+                    self._pick_ride_case()
+                    self.realization.value = rp.inputs.realization
+        self._on_ride(rp)
 
     def _on_tab(self, title: str) -> None:
         """The engineer opened the Deformation tab: show the deformed shape, once there is one."""

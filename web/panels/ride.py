@@ -19,7 +19,7 @@ from solver.ride.decimate import envelope
 from web import charts
 from web.backend.base import StudyData, StudyEntry
 from web.export import csv_bytes
-from web.history_charts import history_words, thinned
+from web.history_charts import history_words, thinned, with_comparison
 from web.panels import ride_spatial
 from web.panels.pickers import StudyPicker, StudyView
 from web.replay import Replay, replay
@@ -28,6 +28,7 @@ from web.session import Session
 from web.structure import build_geometry
 
 CHART_HEIGHT = 210
+NO_CASE = "(no other case)"
 RIDE_TIME = "ride-time"  # the ride's time charts share their hover cursor (uPlot cursor sync by t)
 CONTACT_WINDOW_S = 0.02  # the contact chart opens on ±20 ms around the slipper's peak: the impacts read there
 STATE_WORDS = "−1 on top of the railhead · 0 free in the gap · +1 lip under the railhead"
@@ -44,6 +45,9 @@ class RidePanel(StudyView):
         )  # fmt: skip
         self.case = gui.add_dropdown("Case", ("(none)",))
         self.realization = gui.add_number("Realization", 0, min=0, max=0, step=1)
+        self.compare = gui.add_dropdown(
+            "Compare with", (NO_CASE,), hint="another case's same realization, dashed in the force charts"
+        )
         self.refresh_button = gui.add_button("Refresh study list", icon="refresh")
         self.status = gui.add_markdown("")
         self.peaks = gui.add_markdown("")
@@ -61,6 +65,7 @@ class RidePanel(StudyView):
         self.export = gui.add_button("Download histories (CSV)", icon="download")
         self.choices.on_change(self.case, lambda user: self._pick_case())
         self.choices.on_change(self.realization, lambda user: self._ride())
+        self.choices.on_change(self.compare, lambda user: self._ride())
         self.refresh_button.on_click(lambda _: self.studies.refresh())
         self.choices.on_change(self.slipper, lambda user: self._draw_contact())
         self.choices.on_change(self.node, lambda user: self._draw_node())
@@ -74,6 +79,7 @@ class RidePanel(StudyView):
             self.status.content = f"Study {entry.id} has no finished realizations yet ({entry.status})."
             return
         self.choices.refill(self.case, [c.label for c in cases])
+        self.choices.refill(self.compare, [NO_CASE] + [c.label for c in cases], keep=NO_CASE)
         self._pick_case()
 
     def _case(self):
@@ -169,6 +175,15 @@ class RidePanel(StudyView):
 
     # ---- charts
 
+    def compared(self) -> tuple[str, Replay] | None:
+        """(its case label, the replay) of the case picked in "Compare with", same realization; or None."""
+        other = next((c for c in self.data.cases if c.label == self.compare.value), None) if self.data else None
+        if other is None or self.replay is None or other.index == self.replay.inputs.case:
+            return None
+        r = min(self.replay.inputs.realization, other.realizations - 1)
+        rp = replay(self.session.backend.ride_inputs(self.data.id, other.index, r))
+        return (f"case {other.index}, r{r}", rp) if rp.spatial == self.replay.spatial else None
+
     def _draw_forces(self) -> None:
         rp = self.replay
         h, sysm = rp.history, rp.system
@@ -181,6 +196,11 @@ class RidePanel(StudyView):
             data.append(h.total[:, names.index(name)])
             label = f"{name} (peak {peak.force:,.0f} at {peak.time:.3f} s)"
             series.append(charts.marked(charts.line(label, charts.color(name)), [charts.nearest_index(h.t, peak.time)]))
+        other = self.compared()
+        if other is not None:
+            label, o = other
+            columns = [o.history.total[:, [s.name for s in o.system.slippers].index(n)] for n in order]
+            with_comparison(data, series, h.t, o.history.t, columns, order, label)
         self._set(self.forces, data, series, f"Slipper forces F = spring − damper [{force}], peaks marked",
                   charts.axes("t [s]", f"F [{force}]"), charts.scales())  # fmt: skip
 

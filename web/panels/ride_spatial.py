@@ -15,7 +15,7 @@ import numpy as np
 from solver.ride.kernel import W_RAIL, W_STATE
 from solver.ride.spatial.results import contact_names, history_columns, history_table, rigid_extremes
 from web import charts
-from web.history_charts import history_words
+from web.history_charts import history_words, with_comparison
 
 STATE_WORDS = {
     "vertical": "−1 on top of the railhead · 0 free in the gap · +1 lip under the railhead",
@@ -72,6 +72,7 @@ def draw_forces(panel, rp, cursor: float) -> None:
     ens = rp.result.ensemble
     names = charts.slipper_order(ens.slipper_names)
     force = rp.units.force
+    other = panel.compared()
     for kind, chart, symbol, sign in (
         ("vertical", panel.forces, "F_z", "+ pushes the sled up"),
         ("lateral", panel.lateral, "F_y", "+ pushes the sled toward +y, left"),
@@ -85,6 +86,11 @@ def draw_forces(panel, rp, cursor: float) -> None:
             label = f"{name} (peak |{symbol}| {top:,.0f} at {when:.4f} s)" if top > 0 else f"{name} (no {kind} contact)"
             line = charts.line(label, charts.color(name))
             series.append(charts.marked(line, [charts.nearest_index(h.t, when)]) if top > 0 else line)
+        if other is not None:
+            label, o = other
+            f_o = o.result.slipper_forces(kind)
+            columns = [f_o[:, [s.name for s in o.system.slippers].index(n)] for n in names]
+            with_comparison(data, series, h.t, o.history.t, columns, names, label)
         panel._set(chart, data, series,
                    f"{kind.capitalize()} slipper forces {symbol} [{force}] ({sign}), peaks marked",
                    charts.axes("t [s]", f"{symbol} [{force}]"), charts.scales(), cursor=cursor)  # fmt: skip
