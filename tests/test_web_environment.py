@@ -104,3 +104,40 @@ def test_another_case_is_overlaid(panel_on):
     lv = panel.other_env.levels("srs")["95.z"]
     np.testing.assert_allclose(chart.data[5], lv.p95_50, rtol=1e-12)  # same grid: the levels themselves
     panel.other.value = panel.other.options[0]
+
+
+@pytest.mark.browser
+def test_the_charts_download_as_png_in_a_browser(tmp_path_factory):
+    from pathlib import Path
+
+    from web_support import skip_client_build
+
+    from web import headless
+    from web.app import Viewer
+
+    if not Path(headless.CHROMIUM).exists():
+        pytest.skip(f"no Chromium at {headless.CHROMIUM}")
+    skip_client_build()
+    data = tmp_path_factory.mktemp("environment-png")
+    run_study(data, small_study(realizations=3, chunk=3, duration=0.25))
+    viewer = Viewer(LocalBackend(data), port=0, verbose=False)
+    try:
+        with headless.chromium() as browser:
+            page = headless.open_viewer(browser, viewer.url, viewport={"width": 1280, "height": 900})
+            headless.open_tab(page, "Environment")
+            page.get_by_text("Pick grids and press Compute").first.wait_for(timeout=60_000)
+            page.get_by_role("button", name="Compute environment").click()
+            page.get_by_text("realizations at f_s").first.wait_for(timeout=120_000)
+            page.locator(".uplot canvas").nth(1).wait_for(timeout=30_000)
+            downloads = []
+            page.on("download", downloads.append)
+            page.get_by_role("button", name="Download charts (PNG)").click()
+            assert headless.wait_until(lambda: len(downloads) == 2, timeout_s=20)
+            names = sorted(d.suggested_filename for d in downloads)
+            assert names[0].startswith("Acceleration_PSD_at_") and names[1].startswith("Shock_response_spectrum_at_")
+            for d in downloads:
+                png = Path(d.path()).read_bytes()
+                assert png[:8] == b"\x89PNG\r\n\x1a\n"
+                assert headless.blank_fraction(png) < 0.97  # the lines, axes and legend are drawn
+    finally:
+        viewer.stop()

@@ -11,6 +11,7 @@ per-band margin over P95/50 in dB. The realizations are ridden again at every st
 from __future__ import annotations
 
 import csv
+import html
 import io
 import tempfile
 from pathlib import Path
@@ -31,6 +32,45 @@ LEVEL_STYLE = (("p50", "P50", "#1f77b4", None, 2.0), ("p95_50", "P95/50", "#d627
 TEST_COLOR = "#000000"
 NO_CASE = "(no other case)"
 OTHER_STYLE = (("p50", "P50", "#ff7f0e", None, 1.5), ("p95_50", "P95/50", "#9467bd", (6, 3), 1.5))
+
+
+# "Download charts (PNG)": the page composes each uPlot chart of this tab (title, plot canvas,
+# legend with its colours, the x entry left out) on a white canvas and saves it; the server never
+# sees the pixels.
+_PNG_JS = """(function (button) {
+  var panel = button.closest('[role=tabpanel]') || document;
+  var charts = panel.querySelectorAll('.uplot');
+  charts.forEach(function (chart, k) {
+    var plot = chart.querySelector('canvas');
+    if (!plot) return;
+    var title = (chart.querySelector('.u-title') || {}).textContent || 'chart';
+    var items = Array.prototype.slice.call(chart.querySelectorAll('.u-legend .u-series')).slice(1);
+    var ratio = plot.width / plot.clientWidth || 1, pad = 28 * ratio, row = 18 * ratio;
+    var out = document.createElement('canvas');
+    out.width = plot.width; out.height = plot.height + pad + row * (items.length + 1);
+    var g = out.getContext('2d');
+    g.fillStyle = '#ffffff'; g.fillRect(0, 0, out.width, out.height);
+    g.fillStyle = '#222222'; g.font = (14 * ratio) + 'px sans-serif'; g.fillText(title, 8 * ratio, 19 * ratio);
+    g.drawImage(plot, 0, pad);
+    g.font = (12 * ratio) + 'px sans-serif';
+    items.forEach(function (item, i) {
+      var marker = item.querySelector('.u-marker'), label = item.querySelector('.u-label');
+      var y = plot.height + pad + row * (i + 1);
+      if (marker) { g.fillStyle = getComputedStyle(marker).borderColor || '#000'; g.fillRect(8 * ratio, y - 10 * ratio, 12 * ratio, 10 * ratio); }
+      g.fillStyle = '#222222'; g.fillText(label ? label.textContent : '', 26 * ratio, y);
+    });
+    var a = document.createElement('a');
+    a.download = title.replace(/[^A-Za-z0-9.]+/g, '_').slice(0, 60) + '.png';
+    a.href = out.toDataURL('image/png');
+    document.body.appendChild(a); a.click(); a.remove();
+  });
+})(this)"""
+PNG_BUTTON = (
+    '<button type="button" class="sledyne-png" style="width:100%;padding:6px;border:1px solid #1c7ed6;'
+    'border-radius:4px;background:#fff;color:#1c7ed6;cursor:pointer" onclick="'
+    + html.escape(" ".join(_PNG_JS.split()))
+    + '">Download charts (PNG)</button>'
+)
 
 
 class EnvironmentPanel(StudyView):
@@ -61,6 +101,7 @@ class EnvironmentPanel(StudyView):
         self.upload = gui.add_upload_button("Test record (CSV)", icon="upload", hint="time [s] and channel columns")
         self.test_column = gui.add_dropdown("Test channel", ("(none)",), hint="the record's column to overlay, in g")
         self.export = gui.add_button("Download levels (CSV)", icon="download")
+        self.png = gui.add_html(PNG_BUTTON)  # drawn and saved by the browser: the charts are its canvases
         self.choices.on_change(self.case, lambda user: self._pick_case())
         self.compute.on_click(lambda _: self.run())
         self.choices.on_change(self.channel, lambda user: self._draw())
