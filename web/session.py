@@ -13,6 +13,10 @@ The 3-D view shows one layer at a time — the model, the animated mode, the def
 stay in every layer. A layer that is a fringe plot registers its colour bar (``set_colorbar``): it
 is drawn over the 3-D view while that layer shows, and into the PNG the view is saved as.
 
+The view's state lives in the page's URL query (``?tab=Ride&study=3&case=1&realization=2``): the page
+opens the URL's tab and reports the rest ("url"), the Ride panel rides that realization and puts
+what it shows back in the URL (``set_url``), so a reload opens the same view.
+
 viser tells the server nothing about which tab a browser shows, nor about a dropdown's option
 picked again (its client drops a pick equal to the current value). A small script in the page
 (``_HOOK_JS``, run by an ``<img onerror>`` in a GUI HTML element: viser inserts that HTML as it
@@ -32,6 +36,7 @@ from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
+from urllib.parse import parse_qs
 
 import numpy as np
 
@@ -67,10 +72,36 @@ _HOOK_JS = """(function () {
   hook.report = function () {
     var el = document.querySelector('[role=tab][aria-selected=true]');
     var label = el ? el.textContent.trim() : null;
-    if (label && label !== hook.tab) { hook.tab = label; send('tab', label); }
+    if (label && label !== hook.tab) { hook.tab = label; hook.setTab(label); send('tab', label); }
   };
   new MutationObserver(hook.report).observe(document.body, {subtree: true, attributes: true,
                                                            attributeFilter: ['aria-selected']});
+  /* The view's state in the URL's query (?tab=…&study=…&case=…&realization=…; a fragment would break
+     viser's websocket URL): on load, open its tab and tell the server the rest; on a tab change, keep
+     the URL's tab. (No line comments here: the attribute may arrive on one line.) */
+  hook.params = function () { return new URLSearchParams(w.location.search); };
+  hook.setTab = function (label) {
+    var p = hook.params(); p.set('tab', label); w.history.replaceState(null, '', '?' + p.toString());
+  };
+  var wanted = hook.params().get('tab'), tabTries = 0, hashTries = 0;
+  (function openTab() {
+    if (!wanted) return;
+    var tabs = Array.prototype.slice.call(document.querySelectorAll('[role=tab]'));
+    var tab = tabs.filter(function (t) { return t.textContent.trim() === wanted; })[0];
+    if (tab && tab.getAttribute('aria-selected') === 'true') return;  /* opened: the engineer takes over */
+    if (tab) {
+      ['pointerdown', 'mousedown', 'pointerup', 'mouseup', 'click'].forEach(function (kind) {
+        var E = kind.indexOf('pointer') === 0 ? w.PointerEvent : w.MouseEvent;
+        tab.dispatchEvent(new E(kind, {bubbles: true, cancelable: true, view: w, button: 0, isPrimary: true}));
+      });  /* a bare click() does not switch the tab: it listens to the pointer */
+    }
+    if (++tabTries < 160) setTimeout(openTab, 250);  /* a slow page builds its tabs late */
+  })();
+  (function sendHash() {
+    if (!w.location.search) return;
+    if (w.__viserMutable && w.__viserMutable.sendMessage) { send('url', w.location.search); return; }
+    if (++hashTries < 200) setTimeout(sendHash, 100);
+  })();
   document.addEventListener('click', function (e) {
     var option = e.target && e.target.closest ? e.target.closest('[role=option]') : null;
     var input = document.activeElement;
@@ -79,6 +110,11 @@ _HOOK_JS = """(function () {
     }
   }, true);
 })();"""
+
+
+def url_state(query: str) -> dict[str, str]:
+    """The URL query's ``key=value`` pairs (``?study=3&case=1&realization=2``)."""
+    return {k: v[-1] for k, v in parse_qs(query.lstrip("?")).items()}
 
 
 @dataclass(frozen=True)
@@ -226,9 +262,20 @@ class Session:
         if kind == "tab" and isinstance(value, str):
             self.tab = value
             self.publish("tab", value)
+        elif kind == "url" and isinstance(value, str):
+            self.publish("url", url_state(value))
         elif kind == "repick":
             for cb in list(self._repick.get(value, ())):
                 cb()
+
+    def set_url(self, **state) -> None:
+        """Put ``state`` (with the tab shown) in the browser's URL, so a reload opens the same view."""
+        pairs = {k: str(v) for k, v in ({"tab": self.tab} | state).items() if v is not None}
+        # merged into the page's own query (viser's ?websocket=… stays)
+        script = ("var p = new URLSearchParams(window.location.search);"
+                  + "".join(f"p.set({json.dumps(k)}, {json.dumps(v)});" for k, v in pairs.items())
+                  + "window.history.replaceState(null, '', '?' + p.toString());")  # fmt: skip
+        self._url.content = f'<img src="data:," alt="" style="display:none" onerror="{html.escape(script)}">'
 
     def look_at(self, geometry: StructureGeometry, view: str = "3/4") -> None:
         """Frame the sled from a ``VIEWS`` direction: by default from its right side, nose to the
@@ -290,6 +337,7 @@ class Session:
         self.overlay = self.gui.add_html("")
         self._events = self.gui.add_text("page events", "", visible=False)
         self._events.on_update(lambda _: self._on_page_event(self._events.value))
+        self._url = self.gui.add_html("")  # set_url's script
         uuid = getattr(self._events._impl, "uuid", "")
         self.gui.add_html(f'<img src="data:," alt="" style="display:none" onerror="{html.escape(_HOOK_JS % uuid)}">')
         group = self.gui.add_tab_group()
@@ -301,6 +349,9 @@ class Session:
         # Only an engineer's own choices switch the 3-D view; filling in leaves it on the model.
         for panel in self.panels.values():
             panel.start()
+        state = self.current("url")
+        if state:  # the page's URL arrived while the panels filled in (each with its newest): it wins
+            self.publish("url", state)
 
     def _save_png(self) -> None:
         try:

@@ -66,6 +66,7 @@ class RidePanel(StudyView):
         self.choices.on_change(self.case, lambda user: self._pick_case())
         self.choices.on_change(self.realization, lambda user: self._ride())
         self.choices.on_change(self.compare, lambda user: self._ride())
+        session.subscribe("url", self._restore)
         self.refresh_button.on_click(lambda _: self.studies.refresh())
         self.choices.on_change(self.slipper, lambda user: self._draw_contact())
         self.choices.on_change(self.node, lambda user: self._draw_node())
@@ -86,6 +87,29 @@ class RidePanel(StudyView):
         if self.data is None:
             return None
         return next((c for c in self.data.cases if c.label == self.case.value), None)
+
+    def _restore(self, state: dict) -> None:
+        """Open the study, case and realization a reloaded page's URL names (what is not there is ignored)."""
+        try:
+            study, case, r = int(state["study"]), int(state.get("case", 0)), int(state.get("realization", 0))
+        except (KeyError, ValueError):
+            return
+        entry = next((e for e in self.studies.entries if e.id == study), None)
+        if entry is None:
+            return
+        with self.choices.quiet(self.studies.dropdown):
+            self.studies.dropdown.value = entry.label
+        self.studies.pick()
+        label = (
+            next((c.label for c in self.data.cases if c.index == case and c.realizations), None) if self.data else None
+        )
+        if label is None:
+            return
+        with self.choices.quiet(self.case, self.realization):
+            self.case.value = label
+            self.realization.max = max(self._case().realizations - 1, 0)
+            self.realization.value = min(max(r, 0), int(self.realization.max))
+        self._ride()
 
     def _pick_case(self) -> None:
         case = self._case()
@@ -110,6 +134,7 @@ class RidePanel(StudyView):
             self.status.content = f"⚠ {exc}"
             return
         self.replay = ridden
+        self.session.set_url(study=self.data.id, case=case.index, realization=r)
         if ridden.spatial:
             self._ride_spatial(case, r)
             return
