@@ -11,12 +11,8 @@ calibrated ensemble and their Kolmogorov–Smirnov test (docs/calibration.md).
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-import yaml
-from pydantic import ValidationError
-
-from cli.common import finite_json, print_json
+from cli.common import finite_json, load_document, print_json
 from cli.main import UserError
 
 
@@ -31,18 +27,7 @@ def register(sub) -> None:
 def load_calibration_spec(path: str):
     from solver.ride.calibrate import CalibrationSpec
 
-    p = Path(path)
-    if not p.is_file():
-        raise UserError(f"no such file: {path}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: not YAML/JSON: {exc}") from None
-    try:
-        return CalibrationSpec.model_validate(data), p.parent
-    except ValidationError as exc:
-        lines = [f"{'.'.join(str(x) for x in e['loc']) or '(spec)'}: {e['msg']}" for e in exc.errors()[:10]]
-        raise UserError(f"{path}: invalid calibration spec:\n  " + "\n  ".join(lines)) from None
+    return load_document(path, CalibrationSpec, "calibration spec")
 
 
 def run(args) -> int:

@@ -87,3 +87,23 @@ def history_note(path: str, rows: int, every: int) -> dict:
     """What ``--history`` wrote: the file, its rows and how they were decimated (``solver.ride.decimate``)."""
     how = "every step" if every <= 1 else f"min–max decimated to buckets of {every} steps (every extreme kept)"
     return {"file": path, "rows": rows, "every": every, "note": f"{rows} rows in {path}, {how}"}
+
+
+def load_document(path: str, model, what: str):
+    """(``model`` validated from the YAML/JSON file at ``path``, the file's folder); a missing file, bad
+    YAML or an invalid document is one clear ``UserError`` naming the fields (``what``: "ride spec" …)."""
+    import yaml
+    from pydantic import ValidationError
+
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"no such file: {path}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise UserError(f"{path}: not YAML/JSON: {exc}") from None
+    try:
+        return model.model_validate(data), p.parent
+    except ValidationError as exc:
+        lines = [f"{'.'.join(str(x) for x in e['loc']) or '(spec)'}: {e['msg']}" for e in exc.errors()[:10]]
+        raise UserError(f"{path}: invalid {what}:\n  " + "\n  ".join(lines)) from None

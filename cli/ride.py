@@ -14,11 +14,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
-from pydantic import ValidationError
 
 from cli.common import finite_json as _finite
-from cli.common import history_note, peak_statistics, print_json
+from cli.common import history_note, load_document, peak_statistics, print_json
 from cli.main import UserError
 
 
@@ -39,18 +37,7 @@ def register(sub) -> None:
 def load_spec(path: str):
     from solver.ride.spec import RideSpec
 
-    p = Path(path)
-    if not p.exists():
-        raise UserError(f"no such file: {path}")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: not YAML/JSON: {exc}") from None
-    try:
-        return RideSpec.model_validate(data), p.parent
-    except ValidationError as exc:
-        lines = [f"{'.'.join(str(x) for x in e['loc']) or '(spec)'}: {e['msg']}" for e in exc.errors()[:10]]
-        raise UserError(f"{path}: invalid ride spec:\n  " + "\n  ".join(lines)) from None
+    return load_document(path, RideSpec, "ride spec")
 
 
 def run(args) -> int:

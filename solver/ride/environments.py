@@ -159,7 +159,10 @@ def environment_summary(env: RideEnvironments, spec_notes=()) -> dict:
 def recover(prepared, history, channels: list[Channel]) -> np.ndarray:
     """(samples, C) each channel's acceleration in model units from a history's η̈ (one product per
     channel, so a channel's numbers do not depend on which others are asked for)."""
-    A = recovery_matrix(prepared, channels)
+    return _recovered(history, recovery_matrix(prepared, channels))
+
+
+def _recovered(history, A: np.ndarray) -> np.ndarray:
     return np.column_stack([history.eta_ddot @ row for row in A])
 
 
@@ -203,7 +206,7 @@ def ride_environments(prepared, channels: list[Channel], settings: EnvironmentSe
     """Ride every realization of the prepared spec with full-rate histories, a few at a time, and
     process each channel's record; realizations that diverge are left out and noted. The
     realizations are numbered from ``number_from`` (a study case's chunk starts there)."""
-    recovery_matrix(prepared, channels)  # refuse before riding
+    A = recovery_matrix(prepared, channels)  # refuses before anything is ridden
     g = _gravity(prepared)
     R = prepared.profile.n_realizations
     step = CHUNK[prepared.spec.resolved_formulation]
@@ -214,7 +217,7 @@ def ride_environments(prepared, channels: list[Channel], settings: EnvironmentSe
                 notes.append(f"realization {number_from + r} diverged: left out")
                 continue
             rate = 1.0 / h
-            records.append(recover(prepared, history, channels).T / g)  # (C, samples) in g
+            records.append(_recovered(history, A).T / g)  # (C, samples) in g
             kept.append(number_from + r)
     if not records:
         raise RideInputError("realizations", "every realization diverged: there is no environment")
