@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 
-from sqlalchemy import select
+from sqlalchemy import delete, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -54,4 +54,10 @@ def remember(archive: Archive, owner: str, key: str, request_hash: str, study_id
         return study_id if found is None else found
 
 
-__all__ = ["ensure", "prior_study", "remember"]
+def forget_study(archive: Archive, study_id: int) -> None:
+    """Drop the keys that stand for a deleted study: reused, they make a new study."""
+    with Session(archive.engine.execution_options(archive_write=True)) as s, s.begin():
+        s.execute(delete(IdempotencyKey).where(IdempotencyKey.study_id == study_id))
+
+
+__all__ = ["ensure", "forget_study", "prior_study", "remember"]

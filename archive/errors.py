@@ -17,3 +17,7 @@ class RunConflictError(ArchiveError):
 
 class ModelInUseError(ArchiveError):
     """A model that runs of a study still name cannot be deleted (their re-rides need it)."""
+
+
+class StudyLiveError(ArchiveError):
+    """A queued or running study cannot be deleted (cancel it first)."""

@@ -25,7 +25,7 @@ import traceback
 
 from archive.inputs import run_inputs
 from archive.materialize import ride_document
-from archive.store import Archive
+from archive.store import Archive, NotFoundError
 from solver.study.ensemble import run_chunk
 from solver.study.spec import Chunk
 
@@ -68,7 +68,10 @@ def execute(
     archive: Archive, run_id: int, worker: str, *, threads: int | None = None, heartbeat_s: float = 5.0
 ) -> bool:
     """Run a claimed run to completion (or failure). True if it succeeded."""
-    run = archive.get_run(run_id)
+    try:
+        run = archive.get_run(run_id)
+    except NotFoundError:  # deleted with its canceled study since it was claimed
+        return False
     try:
         inputs = run_inputs(run.inputs)
         chunk = Chunk(**inputs["chunk"])
@@ -90,9 +93,11 @@ def execute(
     except Exception as exc:  # a bad run must be marked failed with why, never lost
         # The traceback goes to the worker's log as well as to the run (where only its owners see it).
         log.error("run %s failed: %s: %s", run_id, type(exc).__name__, exc, exc_info=True)
-        archive.fail_run(
-            run_id, {"type": type(exc).__name__, "message": str(exc), "traceback": traceback.format_exc(limit=8)}
-        )
+        error = {"type": type(exc).__name__, "message": str(exc), "traceback": traceback.format_exc(limit=8)}
+        try:
+            archive.fail_run(run_id, error)
+        except NotFoundError:  # the run was deleted with its (canceled) study meanwhile: nobody wants it
+            log.info("run %s was deleted while it was computed", run_id)
         return False
 
 

@@ -33,6 +33,13 @@ def content_hash(value: Any) -> str:
     return sha256_hex(canonical_json(value).encode())
 
 
+def study_identity(spec_hash: str, owner: str | None) -> str:
+    """A study's identity: its owner and its spec's content hash. One owner's same spec is one study;
+    another owner's is a study of their own (sharing the runs underneath, which are content-addressed).
+    Migration 0003 holds a frozen copy of this formula: change neither without the other."""
+    return content_hash({"owner": owner, "spec": spec_hash})
+
+
 def sha256_hex(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 

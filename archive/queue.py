@@ -78,6 +78,12 @@ def task_id(*parts) -> str:
     return str(uuid.uuid5(TASK_NAMESPACE, ":".join(str(p) for p in parts)))
 
 
+def study_task_id(study: StudyRecord, *place) -> str:
+    """A study's message id: its id and content hash (two owners' studies of one spec are two
+    studies, with messages of their own) and the message's place."""
+    return task_id(study.content_hash, study.id, *place)
+
+
 def settings_of(celery) -> QueueSettings:
     """The settings a Celery app was built with (``conf.sledyne``), else the environment's."""
     return getattr(celery.conf, "sledyne", None) or QueueSettings()
@@ -96,10 +102,10 @@ def publish(celery, name: str, args: tuple, tid: str) -> bool:
 
 def publish_work(celery, study: StudyRecord, queued: int, slot_id: Callable[[int], tuple]) -> int:
     """Work messages for up to ``study_parallelism`` slots of a study with ``queued`` runs; a slot's
-    task id is the study's content hash and ``slot_id(slot)``."""
+    task id is the study's (``study_task_id``) and ``slot_id(slot)``."""
     slots = min(queued, settings_of(celery).study_parallelism)
     return sum(
-        publish(celery, WORK_ON_STUDY, (study.id, slot, 0), task_id(study.content_hash, *slot_id(slot)))
+        publish(celery, WORK_ON_STUDY, (study.id, slot, 0), study_task_id(study, *slot_id(slot)))
         for slot in range(slots)
     )
 
@@ -116,7 +122,7 @@ def dispatch_study(celery, archive: Archive, study: StudyRecord, *, why: str = "
 
 
 def publish_reduce(celery, study: StudyRecord) -> bool:
-    return publish(celery, REDUCE_STUDY, (study.id,), task_id(study.content_hash, "reduce"))
+    return publish(celery, REDUCE_STUDY, (study.id,), study_task_id(study, "reduce"))
 
 
 def queue_length(settings: QueueSettings) -> int | None:

@@ -9,7 +9,9 @@ is the source of truth, not the queue).
 
 * **Identity and caching.** A run is the content hash of its inputs and seed (:class:`RunKey`). A study
   that asks for a computation the archive already holds links the existing run; a succeeded one is a
-  cache hit, a failed or canceled one is queued again with a fresh attempt count.
+  cache hit, a failed or canceled one is queued again with a fresh attempt count. A study is its owner
+  and its spec's content (``identity.study_identity``): one study per owner and spec, several owners'
+  studies of one spec sharing its runs. Deleting a study (``archive.retention``) keeps what others share.
 * **Idempotency.** ``put_model`` and ``create_study`` return the existing record for known content;
   ``complete_run`` on a succeeded run with the same summary and arrays is a no-op (a redelivered task),
   with different ones a :class:`RunConflictError` (results are immutable; the solver is deterministic, so a
@@ -48,8 +50,8 @@ from sqlalchemy.orm import Session
 from archive import db, pagination
 from archive.arrays import ArrayStore
 from archive.artifacts import PARQUET_MEDIA_TYPE, STUDY_TABLE, Artifacts
-from archive.errors import ArchiveError, ModelInUseError, NotFoundError, RunConflictError
-from archive.identity import content_hash, document_hash, document_text, json_safe
+from archive.errors import ArchiveError, ModelInUseError, NotFoundError, RunConflictError, StudyLiveError
+from archive.identity import content_hash, document_hash, document_text, json_safe, study_identity
 from archive.lifecycle import (
     PENDING,
     RUN_ARRAYS,
@@ -73,6 +75,7 @@ from archive.records import (
     StudyStatus,
 )
 from archive.references import model_ref
+from archive.retention import Retention
 from archive.rows import case_record, model_record, run_record, study_record
 from archive.settings import ArchiveSettings
 from archive.tables import Artifact, Case, Model, Run, Study, StudyRunLink
@@ -87,6 +90,7 @@ __all__ = [
     "NotFoundError",
     "ReapResult",
     "RunConflictError",
+    "StudyLiveError",
     "StudyState",
 ]
 
@@ -94,7 +98,7 @@ _CHUNK = 500  # ids per IN (…) list: far below SQLite's bound-parameter limit
 _FINISHED_STUDY = (StudyStatus.SUCCEEDED, StudyStatus.FAILED, StudyStatus.CANCELED)
 
 
-class Archive(RunLifecycle, Artifacts):
+class Archive(RunLifecycle, Artifacts, Retention):
     """The result archive: metadata database + content-addressed array files + Parquet tables."""
 
     def __init__(self, settings: ArchiveSettings, *, clock: Callable[[], datetime] | None = None):
@@ -204,11 +208,14 @@ class Archive(RunLifecycle, Artifacts):
     ) -> StudyRecord:
         """Register a study, its cases and the runs it asks for, all in one transaction.
 
-        Idempotent by the spec's content hash: a repeat returns the existing study untouched (so a
-        client that retries a POST, or a runner restarted on the same spec, gets the same study).
+        Idempotent by owner and spec content: a repeat by the same owner returns the existing study
+        untouched (so a client that retries a POST, or a runner restarted on the same spec, gets the
+        same study); another owner gets a study of their own, whose runs are the same runs wherever
+        their inputs and seeds are (a succeeded one is a cache hit, a running one is shared).
         """
         text = document_text(spec_document)
         digest = document_hash(text, spec_format)
+        identity = study_identity(digest, owner)
         parameters = [json_safe(dict(c), f"cases[{i}]", nonfinite_as_null=False) for i, c in enumerate(cases)]
         case_hashes = [content_hash(p) for p in parameters]
         seen: set[tuple[int, int]] = set()
@@ -237,6 +244,7 @@ class Archive(RunLifecycle, Artifacts):
             now = self.clock()
             study = Study(
                 content_hash=digest,
+                identity_hash=identity,
                 title=title,
                 spec=text,
                 spec_format=spec_format,
@@ -278,7 +286,7 @@ class Archive(RunLifecycle, Artifacts):
             refresh_studies(session, self.clock(), [study.id])  # all cache hits: the study is already done
             return study
 
-        row = self._get_or_create(Study, digest, create)
+        row = self._get_or_create(Study, identity, create, column=Study.identity_hash)
         return self.get_study(row.id)
 
     def _get_or_create_runs(self, session: Session, new_runs: dict[str, dict], now: datetime) -> dict[str, int]:
@@ -309,8 +317,15 @@ class Archive(RunLifecycle, Artifacts):
         return ids
 
     def get_study(self, key: int | str) -> StudyRecord:
+        """The study with this id, or the first study of this spec content hash (of any owner)."""
         with self._read() as s:
             return study_record(self._one(s, Study, key))
+
+    def owned_study(self, spec_hash: str, owner: str | None) -> StudyRecord | None:
+        """The owner's study of the spec with this content hash (None: the owner has none)."""
+        with self._read() as s:
+            row = s.scalars(select(Study).where(Study.identity_hash == study_identity(spec_hash, owner))).one_or_none()
+            return None if row is None else study_record(row)
 
     def list_studies(
         self, *, status: StudyStatus | str | None = None, cursor: str | None = None, limit: int = 100
@@ -360,6 +375,40 @@ class Archive(RunLifecycle, Artifacts):
                     .execution_options(synchronize_session=False)
                 )
         return self.get_study(study_id)
+
+    def rerun_study(self, study_id: int) -> bool:
+        """Run a canceled or failed study again, under the same id: its failed and canceled runs are
+        queued with fresh attempts, its succeeded runs kept (results are immutable), the tables of its
+        last attempt dropped (its reduce step makes new ones). False, and nothing changed, for a study
+        that is queued, running or succeeded; whoever gets True must dispatch it."""
+        with self._write() as s:
+            study = s.scalars(locked(select(Study).where(Study.id == study_id), s)).one_or_none()
+            if study is None:
+                raise NotFoundError(f"no study {study_id}")
+            if study.status not in (StudyStatus.FAILED, StudyStatus.CANCELED):
+                return False
+            mine = select(StudyRunLink.run_id).where(StudyRunLink.study_id == study_id)
+            s.execute(
+                update(Run)
+                .where(Run.id.in_(mine), Run.status.in_([RunStatus.FAILED.value, RunStatus.CANCELED.value]))
+                .values(
+                    status=RunStatus.QUEUED.value,
+                    attempt=0,
+                    worker=None,
+                    error=None,
+                    started_at=None,
+                    heartbeat_at=None,
+                    finished_at=None,
+                )
+                .execution_options(synchronize_session=False)
+            )
+            study.status = StudyStatus.QUEUED.value
+            study.started_at = study.finished_at = study.error = None
+            s.flush()
+            refresh_studies(s, self.clock(), [study_id])  # every run a cache hit: succeeded at once
+            dropped = self._drop_study_artifacts(s, study_id)
+        self._remove_unreferenced(dropped)
+        return True
 
     def pending_runs(self, study_id: int) -> list[StudyRun]:
         """What is left of a study: its queued and running runs, in case and realization order.
@@ -411,18 +460,21 @@ class Archive(RunLifecycle, Artifacts):
 
     def _one(self, s: Session, table, key: int | str):
         column = table.content_hash if isinstance(key, str) else table.id
-        row = s.scalars(select(table).where(column == key)).one_or_none()
+        # By hash, the first row: studies of several owners may share a spec hash (ids are unique).
+        row = s.scalars(select(table).where(column == key).order_by(table.id).limit(1)).first()
         if row is None:
             raise NotFoundError(f"no {table.__tablename__[:-1]} {key!r}")
         return row
 
-    def _get_or_create(self, table, digest: str, create: Callable[[Session], Any]):
-        """The row with this content hash, created by ``create`` if absent. A concurrent creator on
-        PostgreSQL makes our insert violate the unique hash: then theirs is read."""
+    def _get_or_create(self, table, digest: str, create: Callable[[Session], Any], *, column=None):
+        """The row with this hash in its unique ``column`` (the content hash by default), created by
+        ``create`` if absent. A concurrent creator on PostgreSQL makes our insert violate the unique
+        hash: then theirs is read."""
+        column = table.content_hash if column is None else column
         for _ in range(3):
             try:
                 with self._write() as s:
-                    row = s.scalars(select(table).where(table.content_hash == digest)).one_or_none()
+                    row = s.scalars(select(table).where(column == digest)).one_or_none()
                     if row is None:
                         row = create(s)
                         s.flush()

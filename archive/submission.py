@@ -1,7 +1,9 @@
 """A study submitted to the archive: its spec planned into runs, its model files stored by hash.
 
-Submission is idempotent by the spec's content (the archive keeps one study per spec): a repeat
-returns the existing study with its recorded seed, so a restarted runner resumes it. Models are
+Submission is idempotent by owner and spec content (the archive keeps one study per owner and spec):
+a repeat returns the existing study with its recorded seed, so a restarted runner resumes it. Another
+owner's submission of the same spec is a study of its own planned with the first study's seed, so its
+runs are the same runs (shared: computed once, whoever asked first). Models are
 stored in the archive once, by content hash, and the runs name them by hash (``archive:<hash>``),
 so any worker on any machine reads the same model. The CLI, the API and the viewer submit here.
 """
@@ -34,11 +36,11 @@ def submit(
     """The study of this spec in the archive (created, or the existing one) and its plan. The spec
     document is YAML (what the CLI reads) or JSON (what the API receives); its identity is its content
     either way, so the same spec in either format is the same study."""
-    existing = _existing(archive, document_hash(spec_document, spec_format))
-    entropy = existing[1] if existing else None
-    the_plan = plan(spec, entropy=entropy)
-    if existing:
-        return existing[0], the_plan
+    digest = document_hash(spec_document, spec_format)
+    existing = archive.owned_study(digest, owner)
+    the_plan = plan(spec, entropy=_recorded_entropy(archive, existing, digest))
+    if existing is not None:
+        return existing, the_plan
     stored: dict[str, str] = {}
     docs = [_archived_document(archive, c.document, base_dir, stored) for c in the_plan.cases]
     runs = [
@@ -93,11 +95,13 @@ def _chunk_doc(ch) -> dict:
     }
 
 
-def _existing(archive: Archive, digest: str):
-    try:
-        study = archive.get_study(digest)
-    except NotFoundError:
-        return None
+def _recorded_entropy(archive: Archive, study: StudyRecord | None, digest: str) -> int | None:
+    """The seed entropy recorded for this spec: the owner's own study's, else that of any owner's
+    study of the same content (so the runs come out identical, and are shared); None for a new spec."""
+    if study is None:
+        try:
+            study = archive.get_study(digest)
+        except NotFoundError:
+            return None
     runs = archive.study_runs(study.id)
-    entropy = next((r.run.seed_entropy for r in runs if r.run.seed_entropy is not None), None)
-    return study, entropy
+    return next((r.run.seed_entropy for r in runs if r.run.seed_entropy is not None), None)

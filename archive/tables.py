@@ -2,7 +2,8 @@
 a test holds the two together (autogenerate finds no difference).
 
     models      a sled model document, verbatim, once per content hash
-    studies     a study (sweep / ensemble) spec, verbatim, once per content hash; its totals and status
+    studies     a study (sweep / ensemble) spec, verbatim, once per owner and content hash; its totals
+                and status
     cases       the cases a study expands to: index, parameters, content hash
     runs        one computation, once per content hash of its inputs and seed (its identity); its
                 lifecycle (queued → running → succeeded | failed | canceled), attempts, worker,
@@ -96,7 +97,10 @@ class Study(Base):
     __table_args__ = NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
-    content_hash: Mapped[str] = mapped_column(HASH, unique=True)
+    # The spec's content: several owners may each hold a study of one spec (they share its runs).
+    content_hash: Mapped[str] = mapped_column(HASH, index=True)
+    # The study's identity: owner and spec (``identity.study_identity``); one study per owner and spec.
+    identity_hash: Mapped[str] = mapped_column(HASH, unique=True)
     title: Mapped[str | None] = mapped_column(String(200))
     spec: Mapped[str] = mapped_column(Text)
     spec_format: Mapped[str] = mapped_column(String(16))

@@ -11,7 +11,7 @@ budget runs out with work left, the task publishes its successor and returns, wh
 far below the broker's visibility timeout and lets other studies' messages in between.
 
 The task that sees its study finish publishes ``sledyne.reduce_study`` (per-realization Parquet,
-statistics, the printed tables). Task ids are uuid5 of the study's content hash and the message's
+statistics, the printed tables). Task ids are uuid5 of the study's content hash and id and the message's
 place (slot and generation, or the reduce step), so a message published twice is recognisably the
 same task, and executing it twice does no harm: claiming is conditional, results are
 content-addressed, a succeeded run is never overwritten. Task names, ids and publishing are
@@ -48,7 +48,7 @@ from archive.queue import (
     publish_work,
     queue_length,
     settings_of,
-    task_id,
+    study_task_id,
 )
 from archive.records import StudyRecord
 from archive.reduce import reduce
@@ -100,7 +100,7 @@ def work_on_study(self, study_id: int, slot: int = 0, generation: int = 0) -> in
                 self.app,
                 WORK_ON_STUDY,
                 (study_id, slot, generation + 1),
-                task_id(study.content_hash, "continue", slot, generation + 1),
+                study_task_id(study, "continue", slot, generation + 1),
             )
         study = archive.get_study(study_id)
     if study.status in FINISHED:

@@ -14,8 +14,8 @@ from fastapi import APIRouter, Query, Request, Response
 from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, Writer
 from api.jobs import job_by_id, job_of
 from api.pagination import Cursor, fetch, link_next
-from api.problems import Problem, conflict, not_found, responses
-from api.routes.studies import RETRY_AFTER_S, get_record
+from api.problems import conflict, not_found, responses
+from api.routes.studies import RETRY_AFTER_S, check_owner, get_record
 from api.schemas import Job, Page
 from archive.records import StudyStatus
 from archive.store import NotFoundError
@@ -54,8 +54,7 @@ def get_job(response: Response, _: Reader, archive: ArchiveDep, celery: CeleryDe
 def cancel_job(caller: Writer, archive: ArchiveDep, job_id: ResourceId) -> Job:
     """Cancel the study: at once for its queued runs, at the next heartbeat for running ones."""
     study = get_record(archive, job_id)
-    if study.owner is not None and study.owner != caller.owner:
-        raise Problem(403, "Forbidden", "only the study's owner may cancel it", kind="forbidden")
+    check_owner(study, caller, "cancel")
     if study.status in (StudyStatus.SUCCEEDED, StudyStatus.FAILED):
         raise conflict("Job finished", f"the job has {study.status.value}; there is nothing to cancel")
     return job_of(archive, archive.cancel_study(job_id))

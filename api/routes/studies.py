@@ -1,11 +1,17 @@
-"""Studies (sweeps): submit one (202 + the job's Location), list them, read one, its cases and runs.
+"""Studies (sweeps): submit one (202 + the job's Location), list them, read one, its cases and runs;
+re-run a canceled or failed one; delete one.
 
 A submission is validated in full before anything is stored: the spec against ``StudySpec`` (422
 naming each offending field by its path), its size, every expanded case, and what it names (archived
 models only, see ``api.spec_checks``). The study is then planned into the archive by the same
 ``archive.submission.submit`` the CLI uses, and its work is published to the queue *after* the database
-commit (so a worker never gets a message for a study it cannot find). The same spec content, or a
-repeated ``Idempotency-Key``, returns the existing study: one study per spec.
+commit (so a worker never gets a message for a study it cannot find).
+
+One study per owner and spec: the same spec content from the same owner (or a repeated
+``Idempotency-Key``) returns that owner's study — run again if it was canceled or failed; another
+owner's submission is a study of their own, whose runs are the first study's runs (``archive.submission``:
+finished ones are not computed again, running ones are shared). Only a study's owner may cancel,
+re-run or delete it (``check_owner``).
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import time
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -25,8 +32,9 @@ from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Wri
 from api.documents import _check_finite as check_finite
 from api.documents import decode, document_format, parse_document, read_body
 from api.jobs import job_of, job_status, run_error
+from api.keys import Caller
 from api.pagination import Cursor, Limit, fetch, link_next
-from api.problems import invalid, invalid_field, not_found, responses, validation_errors
+from api.problems import Problem, conflict, invalid, invalid_field, not_found, responses, validation_errors
 from api.schemas import Case, Job, Page, Run, Study
 from api.settings import API_PREFIX
 from api.spec_checks import (
@@ -44,7 +52,7 @@ from archive.inputs import run_input
 from archive.queue import dispatch_study
 from archive.records import RunRecord, StudyRecord, StudyStatus
 from archive.reduce import TABLES
-from archive.store import Archive, NotFoundError
+from archive.store import Archive, NotFoundError, StudyLiveError
 from archive.submission import StudyInputError, submit
 from solver.ride.spec import RideSpec
 from solver.study.spec import StudySpec, plan
@@ -52,6 +60,16 @@ from solver.study.spec import StudySpec, plan
 router = APIRouter(prefix="/studies", tags=["studies"])
 
 RETRY_AFTER_S = "1"
+RERUNNABLE = (StudyStatus.CANCELED, StudyStatus.FAILED)
+_ACCEPTED = {
+    202: {
+        "description": "accepted: the job's status is at Location",
+        "headers": {
+            "Location": {"description": "the job resource", "schema": {"type": "string"}},
+            "Retry-After": {"description": "seconds before polling the job", "schema": {"type": "integer"}},
+        },
+    }
+}
 _SUBMIT_BODY = {
     "required": True,
     "description": "A study spec (see the StudySpec schema), as JSON or YAML; models named as archive:<sha256>.",
@@ -69,20 +87,23 @@ def get_record(archive: Archive, study_id: int) -> StudyRecord:
         raise not_found(f"no study {study_id}") from None
 
 
+def check_owner(study: StudyRecord, caller: Caller, action: str) -> None:
+    """Only a study's owner may ``action`` it (403). A study made without a key (the CLI, the local
+    viewer, on the archive's own machine) has no owner: any write key may."""
+    if study.owner is not None and study.owner != caller.owner:
+        raise Problem(403, "Forbidden", f"only the study's owner may {action} it", kind="forbidden")
+
+
+def _accepted(response: Response, study: StudyRecord) -> None:
+    response.headers["Location"] = f"{API_PREFIX}/jobs/{study.id}"
+    response.headers["Retry-After"] = RETRY_AFTER_S
+
+
 @router.post(
     "",
     status_code=202,
     response_model=Job,
-    responses={
-        202: {
-            "description": "accepted: the job's status is at Location",
-            "headers": {
-                "Location": {"description": "the job resource", "schema": {"type": "string"}},
-                "Retry-After": {"description": "seconds before polling the job", "schema": {"type": "integer"}},
-            },
-        },
-        **responses(401, 403, 413, 415, 422),
-    },
+    responses={**_ACCEPTED, **responses(401, 403, 413, 415, 422)},
     openapi_extra={"requestBody": _SUBMIT_BODY},
 )
 async def submit_study(
@@ -94,7 +115,9 @@ async def submit_study(
     settings: SettingsDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", max_length=255)] = None,
 ) -> Job:
-    """Submit a study: answered at once with 202 and the job, which the workers then work off."""
+    """Submit a study: answered at once with 202 and the job, which the workers then work off. Your
+    own earlier study of the same spec is the answer (``Idempotent-Replayed``), run again if it was
+    canceled or failed."""
     body = await read_body(request, settings.max_spec_bytes, "a study spec")
     document = _parse_spec(decode(body), document_format(request, None))
     if not isinstance(document, dict):
@@ -104,8 +127,7 @@ async def submit_study(
     study, replayed = await run_in_threadpool(
         _submit, archive, celery, settings, document, caller.owner, idempotency_key
     )
-    response.headers["Location"] = f"{API_PREFIX}/jobs/{study.id}"
-    response.headers["Retry-After"] = RETRY_AFTER_S
+    _accepted(response, study)
     if replayed:
         response.headers["Idempotent-Replayed"] = "true"
     return await run_in_threadpool(job_of, archive, study)
@@ -151,22 +173,55 @@ def _submit(
     text = json.dumps(document, ensure_ascii=False, allow_nan=False)
     digest = document_hash(text, "json")
     if key is not None:
-        prior = idempotency.prior_study(archive, owner, key, digest)
+        prior = _prior_study(archive, owner, key, digest)
         if prior is not None:
-            return archive.get_study(prior), True
+            return prior, True  # a retried request: its study as it is, not run again
+    existing = archive.owned_study(digest, owner)
+    if existing is not None:
+        study, replayed = _submitted_again(archive, celery, existing)
+    else:
+        study, replayed = _submit_new(archive, celery, settings, spec, text, owner), False
+    if key is not None:
+        study = archive.get_study(idempotency.remember(archive, owner, key, digest, study.id))
+    return study, replayed
+
+
+def _prior_study(archive: Archive, owner: str, key: str, digest: str) -> StudyRecord | None:
+    prior = idempotency.prior_study(archive, owner, key, digest)
+    if prior is None:
+        return None
     try:
-        existing = archive.get_study(digest)
-    except NotFoundError:
-        existing = None
+        return archive.get_study(prior)
+    except NotFoundError:  # deleted since: the key is free again
+        idempotency.forget_study(archive, prior)
+        return None
+
+
+def _submit_new(archive: Archive, celery, settings, spec: StudySpec, text: str, owner: str) -> StudyRecord:
     try:
         study, _ = submit(archive, spec, text, base_dir=Path(settings.data_dir), owner=owner, spec_format="json")
     except (StudyInputError, ValueError) as exc:
         raise invalid_field("base", str(exc), title="Invalid study spec") from None
-    if key is not None:
-        study = archive.get_study(idempotency.remember(archive, owner, key, digest, study.id))
-    if existing is None:
-        dispatch_study(celery, archive, study)
-    return study, existing is not None
+    dispatch_study(celery, archive, study)
+    return study
+
+
+def _submitted_again(archive: Archive, celery, study: StudyRecord) -> tuple[StudyRecord, bool]:
+    """The owner's study of a spec submitted again, and whether it is answered as it was (replayed)
+    or was run again (it had been canceled or had failed)."""
+    rerun = _rerun(archive, celery, study.id) if study.status in RERUNNABLE else None
+    return (rerun, False) if rerun is not None else (archive.get_study(study.id), True)
+
+
+def _rerun(archive: Archive, celery, study_id: int) -> StudyRecord | None:
+    """Queue the study's canceled and failed runs again and publish its work; None when it was not
+    canceled or failed (any more: another request re-ran it first)."""
+    if not archive.rerun_study(study_id):
+        return None
+    study = archive.get_study(study_id)
+    # A message id of its own: the first attempt's messages may still be about (canceled work).
+    dispatch_study(celery, archive, study, why=f"rerun-{time.time_ns()}")
+    return study
 
 
 def study_status(archive: Archive, record: StudyRecord) -> str:
@@ -216,6 +271,50 @@ def list_studies(
 def get_study(_: Reader, archive: ArchiveDep, study_id: ResourceId) -> Study:
     record = get_record(archive, study_id)
     return as_study(record, with_spec=True, status=study_status(archive, record))
+
+
+@router.post(
+    "/{study_id}/rerun",
+    status_code=202,
+    response_model=Job,
+    responses={**_ACCEPTED, **responses(401, 403, 404, 409, 422)},
+)
+def rerun_study(
+    response: Response, caller: Writer, archive: ArchiveDep, celery: CeleryDep, study_id: ResourceId
+) -> Job:
+    """Run a canceled or failed study again, under the same id and job: its canceled and failed runs
+    are queued again, its succeeded runs kept. 409 while it is queued or running, and once it has
+    succeeded (results are immutable)."""
+    study = get_record(archive, study_id)
+    check_owner(study, caller, "re-run")
+    rerun = _rerun(archive, celery, study_id)
+    if rerun is None:
+        status = study_status(archive, archive.get_study(study_id))
+        raise conflict(
+            "Nothing to re-run", f"the study is {status}; only a canceled or failed study runs again", status=status
+        )
+    _accepted(response, rerun)
+    return job_of(archive, rerun)
+
+
+@router.delete("/{study_id}", status_code=204, response_class=Response, responses=responses(401, 403, 404, 409, 422))
+def delete_study(caller: Writer, archive: ArchiveDep, study_id: ResourceId) -> Response:
+    """Delete a finished or canceled study you own: it leaves every listing and its URLs answer 404
+    (its id is never given again); its runs and files go unless another study shares them. 409 while
+    it is queued or running: cancel it first."""
+    study = get_record(archive, study_id)
+    check_owner(study, caller, "delete")
+    try:
+        archive.delete_study(study_id)
+    except StudyLiveError:
+        cancel = f"{API_PREFIX}/jobs/{study_id}/cancel"
+        raise conflict(
+            "Study not finished",
+            f"the study is {study_status(archive, study)}; cancel it first ({cancel})",
+            cancel=cancel,
+        ) from None
+    idempotency.forget_study(archive, study_id)
+    return Response(status_code=204)
 
 
 def _encode(index: int) -> str:
