@@ -4,7 +4,7 @@ The generic ``kernel.evaluate`` reads S⁻¹, M_bq, K_bb, Λ, D and the contact 
 time and broadcasts each over a short lane loop; those loops do not vectorize. Here the same
 equations are written, for one sled, as a program (``program``): every operation of one lane's
 evaluation, with the matrices' entries as literals (``repr`` of a double round-trips exactly);
-entries that are zero are not written. ``lanes_ir`` emits it as LLVM IR on vectors of four lanes.
+entries that are zero are not written. ``lanes_ir`` emits it as LLVM IR on vectors of lanes (4, or 8 with AVX-512).
 
 Two plans (``plan``):
 
@@ -21,7 +21,7 @@ Two plans (``plan``):
 The compiled loop (``integrator``'s ``_at``, ``_rk4_start``, ``_ride_batch``) is the integrator's own
 source, pasted after the generated ``evaluate``, the fused step ``pece`` (``lanes_ir.pece_intrinsic``)
 and ``observe`` (``observe_ir``) into a module written to disk and named by a hash
-of its text and of every source file it inlines, so numba's ``cache=True`` serves it to the next
+of its text, of every source file it inlines and of the vector width, so numba's ``cache=True`` serves it to the next
 process and an edit of any of them gives a new module (compiled afresh, about a minute).
 """
 
@@ -41,7 +41,7 @@ import numpy as np
 
 from solver.ride import kernel as planar
 from solver.ride.spatial import kernel as spatial_kernel
-from solver.ride.spatial import observe_ir
+from solver.ride.spatial import lanes_ir, observe_ir
 
 NEGLIGIBLE = 1e-13  # an entry this small against its matrix's largest is dropped (``fast`` plan)
 HERE = Path(__file__).resolve().parent
@@ -284,7 +284,7 @@ _step = pece_intrinsic(PROGRAM, {rows})
 
 @_inline
 def pece(y, yp, fp, f0, f1, f2, f3, rails, ws, acc, tag, v, c, fraction, load, contacts, mats):
-    _step(y, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load)
+    _step(y, fp, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load)
 
 """
 
@@ -305,7 +305,7 @@ def module_source(p: Plan, contacts: np.ndarray, slipper_of, lateral, kind: str,
 
 
 def inlined_fingerprint() -> str:
-    digest = hashlib.sha256(f"numba {numba.__version__} {sys.version}".encode())
+    digest = hashlib.sha256(f"numba {numba.__version__} {sys.version} width {lanes_ir.WIDTH}".encode())
     for folder in INLINED_SOURCES:
         for path in sorted(folder.glob("*.py")):
             digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")

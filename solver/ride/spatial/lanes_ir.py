@@ -1,9 +1,11 @@
-"""LLVM IR for a generated lane program (``codegen.program``): one AVX2 vector of four lanes at a time.
+"""LLVM IR for a generated lane program (``codegen.program``): one vector of lanes at a time.
 
 Neither of LLVM's vectorizers takes numba's version of such a body: the loop vectorizer wants runtime
 alias checks between every array and gives up on short lane counts, and the SLP vectorizer does not
-pack numba's indexed loads. So the program is emitted as IR on ``<4 x double>`` (or ``double`` when
-the lane count is not a multiple of four) in a loop over groups of lanes, as a numba intrinsic. The
+pack numba's indexed loads. So the program is emitted as IR on ``<WIDTH x double>`` (or ``double``
+when the lane count is not a multiple of the width) in a loop over groups of lanes, as a numba
+intrinsic. WIDTH is 8 where the CPU numba compiles for has AVX-512 (32 vector registers, twice the
+lanes an instruction: the bench sled rides 1.3-1.4× faster than on 4) and 4 (AVX2) elsewhere. The
 operations are the ones numba emits for the same source, with no fast-math flags, so each lane has
 the bits it would have alone: ``fma`` is ``llvm.fma``, the contact law is ``contact.natural_slipper_force``'s
 comparisons and selects.
@@ -20,18 +22,38 @@ Two intrinsics:
 
 from __future__ import annotations
 
+import os
+
+import numba
+from llvmlite import binding as llvm
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
 ARRAYS = ("y", "f", "rails", "ws")
+
+
+def _host_width() -> int:
+    """8 doubles a vector where numba compiles for the host and the host has AVX-512F, else 4;
+    $SLEDYNE_LANE_WIDTH (1, 4 or 8) overrides it (to measure one against the other)."""
+    forced = os.environ.get("SLEDYNE_LANE_WIDTH")
+    if forced:
+        if forced not in ("1", "4", "8"):
+            raise ValueError(f"SLEDYNE_LANE_WIDTH must be 1, 4 or 8, not {forced!r}")
+        return int(forced)
+    if numba.config.CPU_NAME or numba.config.CPU_FEATURES:  # compiled for another CPU: its features unknown here
+        return 4
+    return 8 if llvm.get_host_cpu_features().get("avx512f", False) else 4
+
+
+WIDTH = _host_width()
 DOUBLE = ir.DoubleType()
 I64 = ir.IntType(64)
 
 
 class _Lanes:
-    """Vector helpers for one intrinsic body (width 4, or 1 for a lane count not a multiple of four)."""
+    """Vector helpers for one intrinsic body (``group_width`` lanes an operation)."""
 
     def __init__(self, builder, width):
         self.b, self.width = builder, width
@@ -64,6 +86,11 @@ class _Lanes:
 
     def store(self, value, base, lane, row, VL):
         self.b.store(value, self.pointer(base, lane, row, VL), align=8)
+
+
+def group_width(VL: int) -> int:
+    """Lanes one vector operation takes for a batch of VL lanes: WIDTH, 4 or (scalar code) 1."""
+    return next(w for w in (WIDTH, 4, 1) if VL % w == 0)
 
 
 def _shared(v, ops, fraction_p, load_p, vec: _Lanes) -> dict:
@@ -129,7 +156,7 @@ def lane_intrinsic(ops, full: bool):
     @intrinsic
     def run(typingctx, y, f, rails, ws, tag, v, fraction, load):
         VL = tag.count
-        width = 4 if VL % 4 == 0 else 1
+        width = group_width(VL)
 
         def codegen(context, builder, signature, args):
             vec = _Lanes(builder, width)
@@ -152,28 +179,30 @@ def lane_intrinsic(ops, full: bool):
 
 
 def pece_intrinsic(ops, rows: int):
-    """An intrinsic ``step(y, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load)``: one PECE step
-    of every lane (``rows`` = 2n), y in place, f_{n+1} written over f3 = f_{n−3} (the history's free
-    slot); c = h/24; the ``ws`` rows of the corrected evaluation stored."""
+    """An intrinsic ``step(y, fp, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load)``: one PECE
+    step of every lane (``rows`` = 2n), y in place, f_{n+1} written over f3 = f_{n−3} (the history's
+    free slot); c = h/24; the ``ws`` rows of the corrected evaluation stored. ``fp`` (2n·VL) holds
+    the predicted evaluation's derivatives until the corrector reads them."""
 
     @intrinsic
-    def step(typingctx, y, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load):
+    def step(typingctx, y, fp, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load):
         VL = tag.count
-        width = 4 if VL % 4 == 0 else 1
+        width = group_width(VL)
 
         def codegen(context, builder, signature, args):
             vec = _Lanes(builder, width)
-            yp, h0, h1, h2, h3, rp, wp = (_data(context, builder, signature, args, i) for i in range(7))
-            shared = _shared(args[8], ops, _data(context, builder, signature, args, 10),
-                             _data(context, builder, signature, args, 11), vec)  # fmt: skip
-            cv, const = vec.splat(args[9]), vec.const
+            yp, fq, h0, h1, h2, h3, rp, wp = (_data(context, builder, signature, args, i) for i in range(8))
+            shared = _shared(args[9], ops, _data(context, builder, signature, args, 11),
+                             _data(context, builder, signature, args, 12), vec)  # fmt: skip
+            cv, const = vec.splat(args[10]), vec.const
             fmul, fadd = builder.fmul, builder.fadd
             with cgutils.for_range(builder, ir.Constant(I64, VL // width)) as loop:
                 lane = builder.mul(loop.index, ir.Constant(I64, width))
                 # Each row's predicted and corrected value is formed where the evaluation first reads it,
                 # from rows read again from memory (unchanged until then): values held across the
-                # evaluations would be spilled to the stack, which costs more than the loads.
-                predicted, corrected, fp = {}, {}, {}
+                # evaluations would be spilled to the stack, which costs more than the loads. For the same
+                # reason the predicted derivatives go to ``fp`` and are read back by the corrector.
+                predicted, corrected, written = {}, {}, set()
 
                 def predict(r):
                     if r not in predicted:  # AB4, as ``predict``
@@ -187,7 +216,9 @@ def pece_intrinsic(ops, rows: int):
 
                 def correct(r):
                     if r not in corrected:  # AM4, as ``correct``
-                        inner = vec.fma(const(19.0), vec.load(h0, lane, r, VL), fmul(const(9.0), fp[r]))
+                        inner = vec.fma(
+                            const(19.0), vec.load(h0, lane, r, VL), fmul(const(9.0), vec.load(fq, lane, r, VL))
+                        )
                         inner = vec.fma(const(-5.0), vec.load(h1, lane, r, VL), inner)
                         corrected[r] = vec.fma(cv, fadd(inner, vec.load(h2, lane, r, VL)), vec.load(yp, lane, r, VL))
                         vec.store(corrected[r], yp, lane, r, VL)
@@ -195,11 +226,12 @@ def pece_intrinsic(ops, rows: int):
 
                 def keep(array, row, value):
                     if array == "f":
-                        fp[row] = value
+                        written.add(row)
+                        vec.store(value, fq, lane, row, VL)
 
                 emit_program(ops, vec, shared, lambda array, row: predict(row) if array == "y" else
                              vec.load(rp, lane, row, VL), keep)  # fmt: skip
-                if len(fp) != rows:
+                if len(written) != rows:
                     raise ValueError("the lane program does not write every derivative row")
                 out = {"f": h3, "ws": wp}
                 emit_program(ops, vec, shared, lambda array, row: correct(row) if array == "y" else
@@ -209,6 +241,6 @@ def pece_intrinsic(ops, rows: int):
                     correct(r)
             return context.get_dummy_value()
 
-        return types.none(y, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load), codegen
+        return types.none(y, fp, f0, f1, f2, f3, rails, ws, tag, v, c, fraction, load), codegen
 
     return step

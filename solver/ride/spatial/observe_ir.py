@@ -27,7 +27,7 @@ from numba.extending import intrinsic
 
 from solver.ride import kernel as planar
 from solver.ride.spatial.kernel import DIV_CONTACT, DIV_NONFINITE, LATERAL_PEAK, P_ABS, P_SIGNED, P_TIME, VERTICAL_PEAK
-from solver.ride.spatial.lanes_ir import DOUBLE, I64, _data, _Lanes
+from solver.ride.spatial.lanes_ir import DOUBLE, I64, _data, _Lanes, group_width
 
 RESULTANT_MARGIN = 1.0 - 1e-12  # F² > peak²·margin before √ is worth taking (module docstring)
 TINY_PEAK = 1e-150  # below it the squares may underflow: every lane is a candidate
@@ -41,7 +41,7 @@ def observe_intrinsic(slipper_of, lateral, inv_k, n_slippers: int, n: int):
     @intrinsic
     def run(typingctx, t, h, f, ws, tag, bound, obs, scratch, peak, peak_acc, status, div):
         VL = tag.count
-        width = 4 if VL % 4 == 0 else 1
+        width = group_width(VL)
 
         def codegen(context, builder, signature, args):
             vec = _Lanes(builder, width)
@@ -54,7 +54,7 @@ def observe_intrinsic(slipper_of, lateral, inv_k, n_slippers: int, n: int):
             it = ir.VectorType(I64, width) if width > 1 else I64
             mask_bits = ir.IntType(width)
             fabs = cgutils.get_or_insert_function(
-                b.module, ir.FunctionType(vec.vt, [vec.vt]), f"llvm.fabs.{'v4f64' if width > 1 else 'f64'}"
+                b.module, ir.FunctionType(vec.vt, [vec.vt]), f"llvm.fabs.{f'v{width}f64' if width > 1 else 'f64'}"
             )
             fresh = cgutils.alloca_once_value(b, ir.Constant(I64, 0))
             candidates = cgutils.alloca_once_value(b, ir.Constant(I64, 0))
