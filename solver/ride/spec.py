@@ -313,10 +313,6 @@ def _check_complete(spec: RideSpec) -> None:
         raise ValueError(
             "modes: the complete formulation keeps the first k fixed-interface modes; give a count (or formulation: thesis)"
         )
-    if spec.aero is not None:
-        raise ValueError(
-            "aero: quasi-steady aerodynamic loads are not in the complete formulation yet (formulation: thesis has them)"
-        )
     if spec.gravity_on_modes:
         raise ValueError(
             "gravity_on_modes: the complete formulation always loads every coordinate with the weight (the option is formulation: thesis's)"

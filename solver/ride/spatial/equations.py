@@ -4,7 +4,11 @@ This is the reference the compiled kernels are checked against, and what short o
 For contact c with row B_c (``system.Contact``), rail value Y_c and rate Ẏ_c = v·Y'_c under it:
 r_c = B_c·η − Y_c, the gap law of eqs. (16)-(19) (``solver.ride.contact``) gives F_c, and
 
-    M η̈ = f(t) + Σ_c B_cᵀ F_c − C η̇ − K η,   f(t) = −g·(generalized weight) − a(t)·(Tᵀ M 1_x).
+    M η̈ = f(t) + Σ_c B_cᵀ F_c − C η̇ − K η,   f(t) = −g·(generalized weight) − a(t)·(Tᵀ M 1_x)
+                                                  + L(t)·G_z + M_y(t)·G_θ,
+
+the last two the quasi-steady aero loads (``AeroWrench``): their resultant about the cg, lift L and
+pitch moment M_y, applied to the rigid body mass-proportionally (docs/ride-3d.md, *Aerodynamic loads*).
 """
 
 from __future__ import annotations
@@ -13,10 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from solver.ride.equations import QuasiSteadyLoads
 from solver.ride.errors import RideInputError
-from solver.ride.spatial.system import SpatialSystem
+from solver.ride.spatial.system import VERTICAL, SpatialSystem
 
 INACTIVE_SPRING = 1e-3
+RIGID_RIDE = (1, 2, 3, 4, 5)  # columns y, z, rx, ry, rz of ``rigid_coordinates``: the rigid motions integrated
+FORE_AFT_ROUNDOFF = 1e-9  # the fore-aft column's effective mass against the sled's: round-off (10⁻²⁹ measured)
+AERO_NOTE = (
+    "aero: the quasi-steady loads' resultant about the cg (lift L, pitch moment M_y) applied to the rigid body, "
+    "mass-proportional; thrust − drag is not applied (the downtrack motion is prescribed by the velocity)"
+)
 
 
 @dataclass(frozen=True)
@@ -52,9 +63,80 @@ def contact_forces(system: SpatialSystem, eta, eta_dot, rail, rail_rate) -> Cont
     return ContactForces(spring, damper, spring - damper, state)
 
 
-def external_load(system: SpatialSystem, *, gravity: float, downtrack_acceleration: float = 0.0) -> np.ndarray:
-    """f(t) (n,): the weight (g in model length/s², 0 for none) and the downtrack inertia load."""
-    return -gravity * system.gravity_force - downtrack_acceleration * system.downtrack_inertia
+def external_load(
+    system: SpatialSystem,
+    *,
+    gravity: float,
+    downtrack_acceleration: float = 0.0,
+    aero: AeroWrench | None = None,
+    time: float = 0.0,
+) -> np.ndarray:
+    """f(t) (n,): the weight (g in model length/s², 0 for none), the downtrack inertia load and, with
+    ``aero``, its loads at ``time``, added in the compiled ride's order (``integrator._at``)."""
+    load = -gravity * system.gravity_force - downtrack_acceleration * system.downtrack_inertia
+    if aero is None:
+        return load
+    for amplitude, vector in zip(aero.amplitudes(np.array([time]))[:, 0], aero.vectors, strict=True):
+        load = load + amplitude * vector
+    return load
+
+
+@dataclass(frozen=True)
+class AeroWrench:
+    """Quasi-steady aero loads as projected force vectors: g(t) = L(t)·G_z + M_y(t)·G_θ.
+
+    The resultant about the cg in model axes (x downtrack, y lateral, z up; M = r × F) is
+    F_z = L and M_y = (h_T − h_cg)·T − (h_D − h_cg)·D − (x_L − x_cg)·L, −M_S of the planar
+    ride's nose-up pitch (``solver.ride.equations``); a positive M_y pitches the nose down, as the
+    3-D ride reports pitch. T − D along x is not applied: the downtrack motion is prescribed."""
+
+    loads: QuasiSteadyLoads
+    x_cg: float  # x of the cg in model coordinates (the frame x_L is given in)
+    vectors: np.ndarray  # (2, n): G_z, G_θ, the generalized forces of a unit lift and a unit M_y
+
+    def amplitudes(self, t: np.ndarray) -> np.ndarray:
+        """(2, len(t)): L(t) and M_y(t), each table linear between its times and held at its ends."""
+        q = self.loads
+        T, D, L, x_L = (np.interp(t, q.times, a) for a in (q.thrust, q.drag, q.lift, q.lift_station))
+        pitch = (q.thrust_height - q.cg_height) * T - (q.drag_height - q.cg_height) * D - (x_L - self.x_cg) * L
+        return np.array([L, pitch])
+
+
+def aero_wrench(system: SpatialSystem, loads: QuasiSteadyLoads) -> AeroWrench:
+    """The aero loads of ``system``: w = (0, L, 0, M_y, 0) on the rigid motions (y, z, rx, ry, rz)
+    about the cg, applied mass-proportionally as the thesis applies them to its rigid-body
+    equations only: g = M R (Rᵀ M R)⁻¹ w, the inertia load of the rigid acceleration the wrench
+    gives the free sled (its virtual work on each rigid motion is w: Rᵀ g = w)."""
+    R = rigid_basis(system)
+    MR = system.mass @ R
+    unit = np.zeros((len(RIGID_RIDE), 2))
+    unit[RIGID_RIDE.index(2), 0] = 1.0  # F_z
+    unit[RIGID_RIDE.index(4), 1] = 1.0  # M_y
+    vectors = MR @ np.linalg.solve(R.T @ MR, unit)
+    return AeroWrench(loads, cg_station(system), np.ascontiguousarray(vectors.T))
+
+
+def rigid_basis(system: SpatialSystem) -> np.ndarray:
+    """R (n, 5): η of the rigid motions y, z, rx, ry, rz about the cg (``rigid_coordinates``).
+
+    The fore-aft column is left out: the fore-aft rigid coordinate is prescribed and not
+    integrated (``system.spatial_system``), and no coordinate kept moves the sled uniformly
+    fore-aft, so that column is zero but for round-off — checked here, since a load on it would
+    act on a motion the ride does not have. The other five move mass whenever the mass matrix is
+    positive definite (``prepare._check_mass``), so none of them vanishes."""
+    R = system.rigid_coordinates
+    fore_aft, heave = (float(R[:, a] @ system.mass @ R[:, a]) for a in (0, 2))
+    if not fore_aft <= FORE_AFT_ROUNDOFF * heave:
+        raise RideInputError(
+            "aero", f"the integrated coordinates move {fore_aft:.3g} of the sled's {heave:.3g} mass uniformly fore-aft"
+        )
+    return R[:, list(RIGID_RIDE)]
+
+
+def cg_station(system: SpatialSystem) -> float:
+    """x of the cg: a unit pitch about it (rotation about +y) moves a slipper's z by −(x − x_cg)."""
+    c = next(c for c in system.contacts if c.direction == VERTICAL)
+    return c.station + float(system.rigid_coordinates[c.dof, 4])
 
 
 def accelerations(system: SpatialSystem, eta, eta_dot, rail, rail_rate, load) -> tuple[np.ndarray, ContactForces]:

@@ -2,8 +2,9 @@
 
 The same scheme and step as the planar ride (``solver.ride.integrators.sledyne``, whose AB4/AM4
 and RK4 stages it uses): h = Δ/(steps_per_station·v), contact states decided from r at every
-evaluation. What all lanes share at each half step — X̄, v, a and the load vector f(t) — is
-tabulated once per ride (``schedule``); each contact's rail segment is copied when it moves on.
+evaluation. What all lanes share at each half step — X̄, v, a, the aero loads' amplitudes and the
+load vector f(t) — is tabulated once per ride (``schedule``); each contact's rail segment is copied
+when it moves on.
 
 ``ride_batch`` runs this loop with the evaluation ``KERNEL`` names (or $SLEDYNE_RIDE3D_KERNEL):
 ``fast`` (default) and ``exact`` are the sled's generated straight-line evaluation compiled into
@@ -35,7 +36,7 @@ _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
 KERNELS = ("fast", "exact", "generic", "unfused")
 KERNEL = os.environ.get("SLEDYNE_RIDE3D_KERNEL", "fast")  # which ``ride_batch`` runs (module docstring)
 
-S_X, S_V, S_A = range(3)  # schedule columns: X̄, v, a at t0 + i·h/2
+S_X, S_V, S_A = range(3)  # schedule columns: X̄, v, a at t0 + i·h/2; then one per aero vector (L, M_y)
 
 
 class Work(NamedTuple):
@@ -69,26 +70,33 @@ class Work(NamedTuple):
 
 
 @_jit
-def _at(i, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag):
-    """Shared values at half step i: segments, fractions, the rails, f(t) = load_g − a·load_a; returns v."""
+def _at(i, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag):
+    """Shared values at half step i: segments, fractions, the rails, f(t) = load_g − a·load_a + Σ_k s_k·load_aero[k]
+    (the aero loads L·G_z + M_y·G_θ, s_k = ``sched[i, S_A + 1 + k]``); returns v."""
     contact_segments(sched[i, S_X], contacts, inv_spacing, prof.shape[1], work.segment, work.fraction)
     fill_moved_rails(prof, contacts, work.segment, inv_spacing, work.last, work.rails, tag)
     a = sched[i, S_A]
     for j in range(work.load.shape[0]):
         work.load[j] = load_g[j] - a * load_a[j]
+    # without aero load_aero has no rows: f(t) is the two terms above, bit for bit (no + 0.0). The
+    # columns are found from S_A: the generated kernels paste this source with S_X, S_V, S_A only
+    for k in range(load_aero.shape[0]):
+        s = sched[i, S_A + 1 + k]
+        for j in range(work.load.shape[0]):
+            work.load[j] += s * load_aero[k, j]
     return sched[i, S_V]
 
 
 @_jit
-def _rk4_start(y, fn, step, h, sched, load_g, load_a, prof, contacts, inv_spacing, mats, work, tag):
+def _rk4_start(y, fn, step, h, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, mats, work, tag):
     """One classical RK4 step (y in place) over half steps 2(step−1) … 2·step."""
     yp, k2, k3, k4 = work.yp, work.k2, work.k3, work.k4
-    v = _at(2 * step - 1, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    v = _at(2 * step - 1, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
     rk4_stage(yp, y, fn, 0.5 * h)
     evaluate(yp, k2, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
     rk4_stage(yp, y, k2, 0.5 * h)
     evaluate(yp, k3, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
-    v = _at(2 * step, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    v = _at(2 * step, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
     rk4_stage(yp, y, k3, h)
     evaluate(yp, k4, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
     rk4_combine(y, fn, k2, k3, k4, h)
@@ -107,14 +115,16 @@ def pece(y, yp, fp, f0, f1, f2, f3, rails, ws, acc, tag, v, c, fraction, load, c
 
 @_jit
 def _ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
-               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples):  # fmt: skip
+               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples, load_aero):  # fmt: skip
     """Integrate every lane of ``y`` (2n·VL, lanes innermost) over ``n_steps`` steps of ``h``, observing
-    each step and recording every ``every``-th into ``samples`` (``records.Samples``). Returns the steps taken (fewer if every lane diverged)."""
+    each step and recording every ``every``-th into ``samples`` (``records.Samples``). Returns the steps taken (fewer if every lane diverged).
+    ``load_aero`` (k, n): the aero vectors whose amplitudes are ``sched``'s columns after S_A (k = 0
+    without aero); last, so the arguments before it keep their places."""
     VL = len(tag)
     fh, ws = work.f, work.ws
     work.last[:] = -1
     diverged = 0
-    v = _at(0, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+    v = _at(0, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
     evaluate(y, fh[0], work.rails, ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, True)
     diverged += observe(t0, 0.0, y, fh[0], ws, tag, contacts, slipper_of, lateral, bound, obs, work.per_slipper,
                         peak, peak_acc, status, div)  # fmt: skip
@@ -125,11 +135,11 @@ def _ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, cont
         t1 = t0 + step * h
         fn, fnew = fh[(step - 1) % 4], fh[step % 4]
         if step <= 3:
-            _rk4_start(y, fn, step, h, sched, load_g, load_a, prof, contacts, inv_spacing, mats, work, tag)
+            _rk4_start(y, fn, step, h, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, mats, work, tag)
             v = sched[2 * step, S_V]
             evaluate(y, fnew, work.rails, ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, True)
         else:  # fnew is f_{n−3}'s slot
-            v = _at(2 * step, sched, load_g, load_a, prof, contacts, inv_spacing, work, tag)
+            v = _at(2 * step, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
             pece(y, work.yp, work.fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fnew, work.rails, ws, work.acc, tag,
                  v, c, work.fraction, work.load, contacts, mats)  # fmt: skip
         diverged += observe(t1, h, y, fnew, ws, tag, contacts, slipper_of, lateral, bound, obs, work.per_slipper,
@@ -153,11 +163,15 @@ def _pece_source() -> str:
 
 
 def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
-               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples, kernel=None):  # fmt: skip
+               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples, load_aero=None,
+               kernel=None):  # fmt: skip
     """``_ride_batch`` with the evaluation ``kernel`` (default ``KERNEL``) selects: ``generic`` is
     ``kernel.evaluate``; ``exact`` and ``fast`` are the sled's generated straight-line evaluation
-    (``codegen``: ``exact`` has the generic kernel's bits, ``fast`` its mirror-symmetric blocks)."""
+    (``codegen``: ``exact`` has the generic kernel's bits, ``fast`` its mirror-symmetric blocks).
+    ``load_aero``: the aero vectors (k, n), none by default."""
     kernel = kernel or KERNEL
+    if load_aero is None:
+        load_aero = np.zeros((0, load_g.shape[0]))
     if kernel == "generic":
         run = _ride_batch
     elif kernel in KERNELS:
@@ -166,4 +180,4 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, conta
     else:
         raise ValueError(f"unknown 3-D ride kernel {kernel!r} (one of {', '.join(KERNELS)})")
     return run(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
-               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples)  # fmt: skip
+               inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples, load_aero)  # fmt: skip

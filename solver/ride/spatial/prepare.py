@@ -4,8 +4,9 @@ The FE model is reduced at the slippers (``solver.fe.craig_bampton``) once per f
 boundary, since a study rides the same sled case after case. Each slipper gets the vertical gap law
 of the spec (common values, the damping model, then its overrides) and, with ``slippers.lateral``,
 a lateral one; it rides the rail ``slippers.rails`` names, else F1/A1 right and F2/A2 left, else the
-side its grid is on (y < 0 right: x forward, z up). Every value assumed rather than given is said
-in the notes (docs/design.md §12).
+side its grid is on (y < 0 right: x forward, z up). Quasi-steady aero loads (``aero``) are handed to
+the ride as the planar ride's tables (``QuasiSteadyLoads``: x_L per time, heights above the
+railhead). Every value assumed rather than given is said in the notes (docs/design.md §12).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from solver.rail.profile import RAIL_OF_SLIPPER, RailProfile
 from solver.ride.damping import appendix_a
 from solver.ride.equations import Velocity
 from solver.ride.errors import RideInputError
+from solver.ride.spatial.equations import AERO_NOTE
 from solver.ride.spatial.system import (
     FORE_AFT,
     LEFT_RAIL,
@@ -53,6 +55,7 @@ class PreparedSpatialRide:
             velocity=self.velocity,
             duration=s.duration,
             gravity=s.gravity,
+            aero=s.aero.loads() if s.aero is not None else None,
             steps_per_station=s.integrator.steps_per_station,
             initial=s.initial,
             divergence_bound=s.divergence_bound,
@@ -66,7 +69,7 @@ def prepare_spatial(spec: RideSpec, base_dir: str | Path = ".", *, first_realiza
     stations = [c.station for c in system.contacts]
     profile = spec_profile(spec, velocity, unit_system(system.units), max(stations) - min(stations), first_realization)
     _check_profile_rails(system, profile)
-    notes = notes + list(profile.notes)
+    notes = notes + list(profile.notes) + ([AERO_NOTE] if spec.aero is not None else [])
     return PreparedSpatialRide(spec, system, profile, velocity, model, dict(spec.slippers.grids), notes)
 
 

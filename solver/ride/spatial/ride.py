@@ -4,7 +4,9 @@
 (``integrator.ride_batch``) in batches of lanes run in threads (the compiled code releases the GIL),
 and returns a ``SpatialEnsembleResult``; ``ride`` is one realization with histories. Vertical
 contacts read their slipper's track of the profile (eq. 44); lateral contacts read the
-``<rail>.alignment`` track of their rail, or a straight rail where the profile has none.
+``<rail>.alignment`` track of their rail, or a straight rail where the profile has none. Quasi-steady
+aero loads (``aero``) enter as two load vectors scaled by two columns of the schedule
+(``equations.AeroWrench``).
 """
 
 from __future__ import annotations
@@ -18,13 +20,13 @@ import numpy as np
 
 from solver.rail.profile import RailProfile
 from solver.ride.buffers import private_zeros
-from solver.ride.equations import PECE_STABILITY_LIMIT, Velocity
+from solver.ride.equations import PECE_STABILITY_LIMIT, QuasiSteadyLoads, Velocity
 from solver.ride.errors import RideDivergenceError, RideInputError
 from solver.ride.kernel import WS_ROWS
 from solver.ride.problem import initial_state
 from solver.ride.records import Samples
-from solver.ride.spatial.equations import external_load, static_state
-from solver.ride.spatial.integrator import Work, ride_batch
+from solver.ride.spatial.equations import AERO_NOTE, AeroWrench, aero_wrench, external_load, static_state
+from solver.ride.spatial.integrator import S_A, Work, ride_batch
 from solver.ride.spatial.kernel import (
     CONTACT_COLUMNS,
     DIV_NONFINITE,
@@ -109,8 +111,9 @@ def _rail_name(system: SpatialSystem, slipper: str) -> str:
     return next(s.rail for s in system.slippers if s.name == slipper)
 
 
-def schedule(velocity: Velocity, t0: float, h: float, n_steps: int) -> np.ndarray:
-    """(2·n_steps + 1, 3): X̄, v and a = dv/dt at every half step t0 + i·h/2."""
+def schedule(velocity: Velocity, t0: float, h: float, n_steps: int, aero: AeroWrench | None = None) -> np.ndarray:
+    """(2·n_steps + 1, 3): X̄, v and a = dv/dt at every half step t0 + i·h/2; with ``aero``, (…, 5):
+    then L and M_y, the amplitudes of its vectors G_z and G_θ."""
     t = t0 + 0.5 * h * np.arange(2 * n_steps + 1)
     times, values = np.asarray(velocity.times, float), np.asarray(velocity.values, float)
     v = np.interp(t, times, values)
@@ -118,7 +121,18 @@ def schedule(velocity: Velocity, t0: float, h: float, n_steps: int) -> np.ndarra
     seg = np.searchsorted(times, t, side="right") - 1
     inside = (seg >= 0) & (seg < len(times) - 1)
     a = np.where(inside, slopes[np.clip(seg, 0, max(len(slopes) - 1, 0))] if len(slopes) else 0.0, 0.0)
-    return np.ascontiguousarray(np.column_stack([velocity.position(t), v, a]))
+    columns = [velocity.position(t), v, a]
+    if aero is not None:
+        columns += list(aero.amplitudes(t))
+    return np.ascontiguousarray(np.column_stack(columns))
+
+
+def load_at(sched: np.ndarray, i: int, load_g: np.ndarray, load_a: np.ndarray, load_aero: np.ndarray) -> np.ndarray:
+    """f(t) at half step i as ``integrator._at`` forms it, operation for operation (the static start's load)."""
+    load = load_g - sched[i, S_A] * load_a
+    for k in range(load_aero.shape[0]):
+        load = load + sched[i, S_A + 1 + k] * load_aero[k]
+    return load
 
 
 @dataclass
@@ -179,6 +193,7 @@ def simulate(
     velocity: Velocity | float,
     duration: float,
     gravity: bool = True,
+    aero: QuasiSteadyLoads | None = None,
     steps_per_station: float = 10.0,
     initial="static",
     history_every: int = 0,
@@ -186,7 +201,8 @@ def simulate(
     threads: int | None = None,
     lanes: int | None = None,
 ) -> tuple[SpatialEnsembleResult, list[SpatialHistory] | None]:
-    """Ride every realization of ``profile`` (model units throughout)."""
+    """Ride every realization of ``profile`` (model units throughout); ``aero``: the quasi-steady loads
+    (thrust, drag, lift tables), their resultant applied to the rigid body (``equations.aero_wrench``)."""
     velocity = velocity if isinstance(velocity, Velocity) else Velocity.constant(float(velocity))
     if not duration > 0:
         raise RideInputError("duration", f"must be positive, got {duration}")
@@ -201,15 +217,21 @@ def simulate(
     heights, tracks, notes = contact_tracks(system, profile)
     arrays = spatial_arrays(system, tracks)
     _check_covers(profile, velocity, arrays, n_steps * h, units.length)
-    sched = schedule(velocity, 0.0, h, n_steps)
+    wrench = aero_wrench(system, aero) if aero is not None else None
+    if wrench is not None:
+        notes.append(AERO_NOTE)
+    sched = schedule(velocity, 0.0, h, n_steps, wrench)
     g = units.gravity if gravity else 0.0
     load_g = np.ascontiguousarray(external_load(system, gravity=g))
     load_a = np.ascontiguousarray(system.downtrack_inertia)
-    y0 = _initial(system, heights, arrays, sched, load_g - sched[0, 2] * load_a, profile.spacing, initial)
+    load_aero = np.ascontiguousarray(wrench.vectors if wrench is not None else np.zeros((0, system.n_dof)))
+    y0 = _initial(system, heights, arrays, sched, load_at(sched, 0, load_g, load_a, load_aero), profile.spacing,
+                  initial)  # fmt: skip
     bound = float(divergence_bound) if divergence_bound is not None else units.length_per_foot
     every = int(history_every)
     VL = int(lanes) if lanes else (1 if heights.shape[0] == 1 else BATCH_LANES)
-    run = _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps, every, bound, profile, VL)
+    loads = (load_g, load_a, load_aero)
+    run = _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL)
     starts = range(0, heights.shape[0], VL)
     workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
     if workers == 1:
@@ -262,7 +284,8 @@ def _initial(system, heights, arrays, sched, load, spacing, initial) -> np.ndarr
     return initial_state(initial, heights.shape[0], system.n_dof, static)
 
 
-def _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps, every, bound, profile, VL):
+def _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL):
+    load_g, load_a, load_aero = loads
     n, C, S = system.n_dof, len(system.contacts), len(system.slippers)
     R = heights.shape[0]
     n_samples = n_steps // every + 1 if every > 0 else 0
@@ -282,7 +305,7 @@ def _batch_runner(system, heights, arrays, sched, load_g, load_a, y0, h, n_steps
         taken = ride_batch(y, prof, (0,) * VL, 0.0, h, n_steps, every, sched, load_g, load_a, arrays.contacts,
                            arrays.slipper_of, arrays.lateral, arrays.mats, inv_spacing, bound,
                            Work.zeros(n, C, S, VL), out["obs"], out["peak"], out["peak_acc"], out["status"],
-                           out["div"], Samples(out["hist_t"], out["hist_y"], out["hist_c"]))  # fmt: skip
+                           out["div"], Samples(out["hist_t"], out["hist_y"], out["hist_c"]), load_aero)  # fmt: skip
         out["rows"] = taken // every + 1 if every > 0 else 0
         return np.where(index < R, index, -1), out
 
