@@ -97,7 +97,7 @@ def test_a_free_sled_accelerates_as_a_rigid_body(sled, deck):
     R = rigid_basis(system)
     alpha = np.linalg.solve(R.T @ system.mass @ R, w)
     acc = _free_acceleration(system, g)
-    # η̈ = R α: a solve of M η̈ = M R α, round-off (measured ≤ 6·10⁻¹⁶)
+    # η̈ = R α: a solve of M η̈ = M R α, round-off (measured ≤ 4·10⁻¹⁵)
     np.testing.assert_allclose(acc, R @ alpha, rtol=0, atol=1e-10 * np.abs(R @ alpha).max())
     # the load's virtual work on each rigid motion is the wrench: forces to 10⁻¹⁰ of L, moments of M_y
     work = R.T @ g
@@ -162,7 +162,12 @@ def static_station_sums(monkeypatch, aero):
 
 @pytest.mark.parametrize(
     "case",
-    ["lift at the cg's station", "lift ahead of the cg", "thrust and drag off the cg's height", "lift aft, all"],
+    [
+        "lift at the cg's station",
+        "lift ahead of the cg",
+        "thrust and drag off the cg's height",
+        "thrust, drag and lift aft: lifted off",
+    ],
 )
 def test_the_static_start_carries_the_aero_resultant_by_the_lever_rule(monkeypatch, case):
     """Two stations d = 140 in apart: their sums are statically determinate. A lift L at x_L takes
@@ -174,7 +179,7 @@ def test_the_static_start_carries_the_aero_resultant_by_the_lever_rule(monkeypat
         "lift at the cg's station": loads(lift=[600.0], station=[x_cg]),
         "lift ahead of the cg": loads(lift=[900.0], station=[150.0]),
         "thrust and drag off the cg's height": loads(thrust=[3.0e3], drag=[1.2e3], h_T=35.0, h_D=5.0, h_cg=20.0),
-        "lift aft, all": loads(
+        "thrust, drag and lift aft: lifted off": loads(
             thrust=[3.0e3], drag=[1.2e3], lift=[2.5e3], station=[40.0], h_T=35.0, h_D=5.0, h_cg=20.0
         ),
     }[case]

@@ -23,7 +23,7 @@ from solver.ride.spatial.system import VERTICAL, SpatialSystem
 
 INACTIVE_SPRING = 1e-3
 RIGID_RIDE = (1, 2, 3, 4, 5)  # columns y, z, rx, ry, rz of ``rigid_coordinates``: the rigid motions integrated
-FORE_AFT_ROUNDOFF = 1e-9  # the fore-aft column's effective mass against the sled's: round-off (10⁻²⁹ measured)
+FORE_AFT_ROUNDOFF = 1e-9  # the fore-aft column's effective mass against the sled's: round-off (≤ 5·10⁻²⁴ measured)
 AERO_NOTE = (
     "aero: the quasi-steady loads' resultant about the cg (lift L, pitch moment M_y) applied to the rigid body, "
     "mass-proportional; thrust − drag is not applied (the downtrack motion is prescribed by the velocity)"
