@@ -203,18 +203,16 @@ def program(p: Plan, contacts: np.ndarray) -> list[tuple]:
         for lever, tot in e_terms[i]:
             acc = g.op("add", acc, tot) if lever is None else g.op("fma", lever, tot, acc)
         e.append(acc)
-    gq = []
-    for j in range(k):  # g_j = f_q − ω_j² q_j − 2ξ_jω_j q̇_j
-        acc = (
-            g.op("fma", float(-p.damping[j]), g.op("load", "y", n + nb + j), f"l{nb + j}")
-            if p.damping[j]
-            else f"l{nb + j}"
-        )
-        gq.append(g.op("fma", float(-p.omega_sq[j]), g.op("load", "y", nb + j), acc) if p.omega_sq[j] else acc)
     w = {}
-    if not p.k_physical:
+    if not p.k_physical:  # before g: u_b is not held through it (register pressure)
         for j in (j for j in range(nb) if np.any(p.k_bb[:, j] != 0)):  # w = P⁻¹ u_b
             w[j] = g.chain(None, [(p.P_inv[j, i], u[i]) for i in range(nb) if p.P_inv[j, i]])
+    gq = []
+    for j in range(k):  # g_j = f_q − ω_j² q_j − 2ξ_jω_j q̇_j
+        qd = g.op("load", "y", n + nb + j)
+        g.ops.append(("store", "", "f", nb + j, qd))  # q̇ passes through: stored now, not held to the end
+        acc = g.op("fma", float(-p.damping[j]), qd, f"l{nb + j}") if p.damping[j] else f"l{nb + j}"
+        gq.append(g.op("fma", float(-p.omega_sq[j]), g.op("load", "y", nb + j), acc) if p.omega_sq[j] else acc)
     h = []
     for i in range(nb):  # h_i = (Pᵀ e)_i − (K̃ w)_i − (M̃_bq g)_i
         acc = e[i] if p.identity else g.chain(None, [(p.P[j, i], e[j]) for j in range(nb) if p.P[j, i]])
@@ -242,8 +240,6 @@ def program(p: Plan, contacts: np.ndarray) -> list[tuple]:
                 g.chain(gq[j], [(-p.m_bq[i, j], a[i]) for i in range(nb) if p.m_bq[i, j] != 0.0]),
             )
         )
-    for i in range(nb, n):
-        g.ops.append(("store", "", "f", i, g.op("load", "y", n + i)))
     return g.ops
 
 
