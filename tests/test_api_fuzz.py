@@ -24,12 +24,17 @@ def _app():
     import tempfile
     from pathlib import Path
 
+    from api.keys import create_key
+
     if "app" not in _STATE:
         holder = api_client(Path(tempfile.mkdtemp(prefix="sledyne-fuzz-")) / "data")
         client, key, _ = holder.__enter__()
         _STATE.update(app=client.app, key=key, holder=holder)
         ref = upload_deck(client, key)["ref"]
-        job = client.post("/api/v1/studies", json=http_study(ref, realizations=2), headers={"X-API-Key": key}).json()
+        # The finished study is another owner's: the fuzzed key's DELETE /studies/{id} is a 403 for it,
+        # so the result routes fuzzed after it still find it.
+        keeper, _ = create_key(client.app.state.archive.engine, "keeper")
+        job = client.post("/api/v1/studies", json=http_study(ref, realizations=2), headers={"X-API-Key": keeper}).json()
         work(client.app.state.archive, study_id=job["id"])
         reduce(client.app.state.archive, job["id"])
         # Re-riding a history compiles the single-ride kernel (numba, cached on disk); on a clean
