@@ -20,7 +20,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterable
 
-from sqlalchemy import delete, exists, select
+from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
 from archive.artifacts import PARQUET_MEDIA_TYPE
@@ -32,7 +32,9 @@ from archive.tables import Artifact, Case, Run, Study, StudyRunLink
 _LIVE = (StudyStatus.QUEUED.value, StudyStatus.RUNNING.value)
 _CHUNK = 500  # ids per IN (…) list: far below SQLite's bound-parameter limit
 
-StoredFile = tuple[str, str]  # (path relative to its store, media type: which store)
+# (content hash, path relative to its store, media type: which store). Files are content-addressed:
+# their path is their hash's, so rows naming a file are found by the (indexed) hash.
+StoredFile = tuple[str, str, str]
 
 
 class Retention:
@@ -69,35 +71,44 @@ class Retention:
         """Unlink each of these files that no artifact row names (another study's, run's or model's
         artifact of the same content keeps it); returns how many were removed."""
         removed = 0
-        for path, media_type in sorted(set(files)):
+        for chunk in _chunks(sorted(set(files))):
             with self._read() as s:
-                if s.scalar(select(exists().where(Artifact.path == path))):
+                named = select(Artifact.path).where(Artifact.content_hash.in_([digest for digest, _, _ in chunk]))
+                kept = set(s.scalars(named))
+            for _, path, media_type in chunk:
+                if path in kept:
                     continue
-            root = self.table_dir if media_type == PARQUET_MEDIA_TYPE else self.arrays.root
-            with contextlib.suppress(FileNotFoundError):
-                (root / path).unlink()
-                removed += 1
+                root = self.table_dir if media_type == PARQUET_MEDIA_TYPE else self.arrays.root
+                with contextlib.suppress(FileNotFoundError):
+                    (root / path).unlink()
+                    removed += 1
         return removed
 
 
 def _runs_only_of(s: Session, study_id: int) -> list[int]:
-    """The study's runs that no other study links, locked (PostgreSQL): a study being created that
-    links one of them either commits first, and the run is shared, or waits and links a new run."""
+    """The study's runs that no other study links. On PostgreSQL they are locked, and then looked at
+    again: a study being created that links one of them (it locks the run first) either committed,
+    and the run is shared, or waits and then links a new run. Runs that others share are never locked
+    here: a worker completing one for another study locks the run, then the studies it belongs to."""
     mine = sorted(set(s.scalars(select(StudyRunLink.run_id).where(StudyRunLink.study_id == study_id))))
-    alone = []
-    for chunk in _chunks(mine):
+    candidates = _unshared(s, study_id, mine)
+    for chunk in _chunks(candidates):
         list(s.scalars(locked(select(Run.id).where(Run.id.in_(chunk)), s)))
-        shared = set(
-            s.scalars(
-                select(StudyRunLink.run_id).where(StudyRunLink.run_id.in_(chunk), StudyRunLink.study_id != study_id)
-            )
-        )
+    return _unshared(s, study_id, candidates)
+
+
+def _unshared(s: Session, study_id: int, run_ids: list[int]) -> list[int]:
+    alone = []
+    for chunk in _chunks(run_ids):
+        others = StudyRunLink.run_id.in_(chunk), StudyRunLink.study_id != study_id
+        shared = set(s.scalars(select(StudyRunLink.run_id).where(*others)))
         alone += [run_id for run_id in chunk if run_id not in shared]
     return alone
 
 
 def _artifact_files(s: Session, condition) -> list[StoredFile]:
-    return [(path, media) for path, media in s.execute(select(Artifact.path, Artifact.media_type).where(condition))]
+    rows = s.execute(select(Artifact.content_hash, Artifact.path, Artifact.media_type).where(condition))
+    return [(digest, path, media) for digest, path, media in rows]
 
 
 def _delete_in(s: Session, table, column, ids: list[int]) -> None:
@@ -105,6 +116,6 @@ def _delete_in(s: Session, table, column, ids: list[int]) -> None:
         s.execute(delete(table).where(column.in_(chunk)).execution_options(synchronize_session=False))
 
 
-def _chunks(ids: list[int], size: int = _CHUNK) -> Iterable[list[int]]:
-    for i in range(0, len(ids), size):
-        yield ids[i : i + size]
+def _chunks(items: list, size: int = _CHUNK) -> Iterable[list]:
+    for i in range(0, len(items), size):
+        yield items[i : i + size]

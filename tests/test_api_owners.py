@@ -210,7 +210,8 @@ def test_delete_keeps_what_another_study_shares_and_removes_the_rest(api):
     reduce(archive, his["id"])
     arrays = [r["arrays_hash"] for r in client.get(f"/api/v1/studies/{mine['id']}/runs").json()["items"]]
     tables = sorted(p.relative_to(archive.table_dir) for p in archive.table_dir.rglob("*.parquet"))
-    assert tables and all(archive.arrays.exists(h) for h in arrays)
+    assert len(tables) == 1  # both studies' per-realization tables: one file (the same content)
+    assert all(archive.arrays.exists(h) for h in arrays)
     # Bob's goes: Alice's runs, their arrays and her tables stay (the same content is one file).
     assert client.delete(f"/api/v1/studies/{his['id']}", headers=bob).status_code == 204
     assert all(archive.arrays.exists(h) for h in arrays)
