@@ -380,17 +380,22 @@ class Archive(RunLifecycle, Artifacts, Retention):
         """Run a canceled or failed study again, under the same id: its failed and canceled runs are
         queued with fresh attempts, its succeeded runs kept (results are immutable), the tables of its
         last attempt dropped (its reduce step makes new ones). False, and nothing changed, for a study
-        that is queued, running or succeeded; whoever gets True must dispatch it."""
+        that is queued, running or succeeded, or failed with every run succeeded (its rides diverged:
+        the same inputs and seeds diverge again); whoever gets True must dispatch it."""
+        lost = Run.status.in_([RunStatus.FAILED.value, RunStatus.CANCELED.value])
         with self._write() as s:
             study = s.scalars(locked(select(Study).where(Study.id == study_id), s)).one_or_none()
             if study is None:
                 raise NotFoundError(f"no study {study_id}")
-            if study.status not in (StudyStatus.FAILED, StudyStatus.CANCELED):
-                return False
             mine = select(StudyRunLink.run_id).where(StudyRunLink.study_id == study_id)
+            if study.status == StudyStatus.FAILED:
+                if not s.scalar(select(exists().where(Run.id.in_(mine), lost))):
+                    return False
+            elif study.status != StudyStatus.CANCELED:
+                return False
             s.execute(
                 update(Run)
-                .where(Run.id.in_(mine), Run.status.in_([RunStatus.FAILED.value, RunStatus.CANCELED.value]))
+                .where(Run.id.in_(mine), lost)
                 .values(
                     status=RunStatus.QUEUED.value,
                     attempt=0,

@@ -288,3 +288,18 @@ def test_the_migration_gives_existing_studies_their_identity(settings):
             assert newest == rows[-1][0] + 2  # the deleted study's id was not given again
     finally:
         engine.dispose()
+
+
+def test_a_study_whose_every_ride_diverged_is_not_run_again(api):
+    """Failed with every run succeeded (``archive.reduce.mark_outcome``: all rides diverged): the same
+    inputs and seeds diverge again, so it is final like a succeeded study."""
+    client, alice, _, ref = api
+    job = submit(client, alice, http_study(ref, realizations=2)).json()
+    finish(client, job["id"])
+    with client.app.state.archive._write() as s:  # what mark_outcome writes for an all-diverged study
+        s.execute(text("UPDATE studies SET status = 'failed' WHERE id = :i"), {"i": job["id"]})
+    conflict = problem(client.post(f"/api/v1/studies/{job['id']}/rerun", headers=alice), 409)
+    assert "diverged" in conflict["detail"]
+    replay = submit(client, alice, http_study(ref, realizations=2))
+    assert (replay.json()["id"], replay.headers["idempotent-replayed"]) == (job["id"], "true")
+    assert replay.json()["status"] == "failed"

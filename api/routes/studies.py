@@ -289,12 +289,17 @@ def rerun_study(
     check_owner(study, caller, "re-run")
     rerun = _rerun(archive, celery, study_id)
     if rerun is None:
-        status = study_status(archive, archive.get_study(study_id))
-        raise conflict(
-            "Nothing to re-run", f"the study is {status}; only a canceled or failed study runs again", status=status
-        )
+        raise _nothing_to_rerun(archive, archive.get_study(study_id))
     _accepted(response, rerun)
     return job_of(archive, rerun)
+
+
+def _nothing_to_rerun(archive: Archive, study: StudyRecord) -> Problem:
+    status = study_status(archive, study)
+    why = f"the study is {status}; only a canceled study, or the failed runs of a failed one, run again"
+    if study.status == StudyStatus.FAILED:  # failed with no failed run: every ride diverged
+        why = "every run of the study succeeded and its rides diverged; the same inputs and seeds diverge again"
+    return conflict("Nothing to re-run", why, study_status=status)
 
 
 @router.delete("/{study_id}", status_code=204, response_class=Response, responses=responses(401, 403, 404, 409, 422))
