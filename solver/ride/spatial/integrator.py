@@ -69,7 +69,7 @@ class Work(NamedTuple):
         )  # fmt: skip
 
 
-@_jit
+@_inline  # a call would pass every array of ``work`` field by field, twice a step
 def _at(i, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag):
     """Shared values at half step i: segments, fractions, the rails, f(t) = load_g − a·load_a + Σ_k s_k·load_aero[k]
     (the aero loads L·G_z + M_y·G_θ, s_k = ``sched[i, S_A + 1 + k]``); returns v."""

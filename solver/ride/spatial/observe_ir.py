@@ -169,7 +169,7 @@ OBSERVE = '''
 _observe_lanes = observe_intrinsic({slipper_of}, {lateral}, {inv_k}, {slippers}, {n})
 
 
-@_jit
+@_inline  # inlined: a call passes its sixteen arrays field by field, every step
 def observe(t, h, y, f, ws, tag, contacts, slipper_of, lateral, bound, obs, per_slipper, peak, peak_acc, status, div):
     """``kernel.observe``'s records, vector code on four lanes (``observe_ir``); the resultant's
     candidates finished here as ``observe`` does them."""

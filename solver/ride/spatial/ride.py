@@ -37,11 +37,12 @@ from solver.ride.spatial.kernel import (
     RESULTANT_PEAK,
     VERTICAL_PEAK,
 )
+from solver.ride.spatial.lanes_ir import WIDTH
 from solver.ride.spatial.linearized import engaged_matrices
 from solver.ride.spatial.system import LATERAL, SpatialSystem
 from solver.units import unit_system
 
-BATCH_LANES = 16
+BATCH_LANES = 4 * WIDTH  # four vector groups a compiled batch (16 lanes with AVX2, 32 with AVX-512)
 PEAK_KINDS = ("vertical", "lateral", "resultant")
 
 
@@ -229,17 +230,30 @@ def simulate(
                   initial)  # fmt: skip
     bound = float(divergence_bound) if divergence_bound is not None else units.length_per_foot
     every = int(history_every)
-    VL = int(lanes) if lanes else (1 if heights.shape[0] == 1 else BATCH_LANES)
+    threads = threads or os.cpu_count() or 1
+    VL = int(lanes) if lanes else batch_lanes(heights.shape[0], threads)
     loads = (load_g, load_a, load_aero)
     run = _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL)
     starts = range(0, heights.shape[0], VL)
-    workers = max(1, min(threads or os.cpu_count() or 1, len(starts)))
+    workers = max(1, min(threads, len(starts)))
     if workers == 1:
         parts = [run(a) for a in starts]
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
             parts = list(pool.map(run, starts))
     return _assemble(system, parts, heights.shape[0], duration, h, n_steps, every, notes, bound)
+
+
+def batch_lanes(realizations: int, threads: int) -> int:
+    """Lanes a compiled batch: 1 for a single ride, else BATCH_LANES, or a half or a quarter of it
+    where that gives every thread a batch (a batch's spare lanes ride its first realization again:
+    work thrown away). Each lane count is compiled once (cached on disk)."""
+    if realizations == 1:
+        return 1
+    for lanes in (BATCH_LANES, BATCH_LANES // 2):
+        if math.ceil(realizations / lanes) >= threads:
+            return lanes
+    return BATCH_LANES // 4
 
 
 def _check_step(system: SpatialSystem, h: float) -> None:
