@@ -33,9 +33,9 @@ def submit(
     owner: str | None = None,
     spec_format: str = "yaml",
 ) -> tuple[StudyRecord, StudyPlan]:
-    """The study of this spec in the archive (created, or the existing one) and its plan. The spec
-    document is YAML (what the CLI reads) or JSON (what the API receives); its identity is its content
-    either way, so the same spec in either format is the same study."""
+    """The owner's study of this spec in the archive (created, or the existing one) and its plan. The
+    spec document is YAML (what the CLI reads) or JSON (what the API receives); its identity is its
+    owner and its content either way, so the same spec in either format is the same study."""
     digest = document_hash(spec_document, spec_format)
     existing = archive.owned_study(digest, owner)
     the_plan = plan(spec, entropy=_recorded_entropy(archive, existing, digest))

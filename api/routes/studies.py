@@ -167,9 +167,10 @@ def _submit(
     sleds = check_sleds(archive, spec, rides, documents)  # the model analysed, as a worker will
     check_physical(spec, rides, sleds, settings)
     check_cost(spec, rides, sleds, settings)
-    # Stored as JSON whatever it came as: the study's identity is its content (canonical JSON), not its
-    # formatting, so a YAML file of the same spec run by the CLI is the same study; and JSON reads back
-    # ten times faster than YAML, which submissions and status calls pay for.
+    # Stored as JSON whatever it came as: the study's identity is its owner and its content (canonical
+    # JSON), not its formatting, so the same spec sent as YAML is the same study, and a YAML file of it
+    # run by the CLI shares its runs; and JSON reads back ten times faster than YAML, which
+    # submissions and status calls pay for.
     text = json.dumps(document, ensure_ascii=False, allow_nan=False)
     digest = document_hash(text, "json")
     if key is not None:
