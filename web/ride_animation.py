@@ -26,6 +26,7 @@ import numpy as np
 from solver.ride.kernel import W_STATE
 from web import colormap
 from web.animation import Player
+from web.camera import RIDE_VIEW
 from web.controls import Choices
 from web.structure import StructureGeometry
 from web.surfaces import nodal_fringe, segment_points, unlit_glb
@@ -225,7 +226,7 @@ class RideAnimation:
             self._build()
             if self._framed is not self.geometry:
                 self._framed = self.geometry
-                self.session.look_at(self.geometry)
+                self.session.look_at(self.geometry, RIDE_VIEW)  # both rails and every slipper in sight
         if self._wants_play:
             self.player.play()
 

@@ -41,16 +41,13 @@ from urllib.parse import parse_qs
 import numpy as np
 
 from solver.fe.model import StructuralModel
+from web import camera as views
 from web import colormap
 from web.backend.base import Backend, ModelEntry
 from web.structure import StructureGeometry
 
 LAYERS = {"Model": "/model", "Mode shape": "/modes", "Deformed shape": "/deformation", "Ride (3-D)": "/ride"}
 PANEL_WIDTH = 560  # px: room for the six tabs in a row and a time-history chart beside the 3-D view
-# Camera directions (from the model's centre, basic axes; nose at +x, up +z) of the view buttons. "Top"
-# is tilted a hair off the vertical: looking straight down the up axis leaves the orbit undefined.
-VIEWS = {"3/4": (0.35, -1.15, 0.5), "Front": (1.0, 0.0, 0.0), "Side": (0.0, -1.0, 0.0), "Top": (0.0, -0.02, 1.0)}
-VIEW_DISTANCE = 1.3  # × the model's size
 TRIAD_COLORS = ((220, 40, 40), (40, 160, 40), (40, 80, 220))
 OVERLAY_STYLE = (
     "position:fixed;left:16px;bottom:16px;z-index:10;width:330px;pointer-events:none;"
@@ -110,6 +107,14 @@ _HOOK_JS = """(function () {
     }
   }, true);
 })();"""
+
+
+def _view_shape(camera) -> tuple[float, float]:
+    """(vertical field of view, width/height) of a browser's 3-D view, as it last reported them;
+    viser's defaults before it has (or with no browser: the server's initial camera)."""
+    fov = float(getattr(camera, "fov", 0.0) or views.FOV)
+    width, height = (int(getattr(camera, k, 0) or 0) for k in ("image_width", "image_height"))
+    return fov, (width / height if width and height else views.ASPECT)
 
 
 def url_state(query: str) -> dict[str, str]:
@@ -278,22 +283,25 @@ class Session:
         self._url.content = f'<img src="data:," alt="" style="display:none" onerror="{html.escape(script)}">'
 
     def look_at(self, geometry: StructureGeometry, view: str = "3/4") -> None:
-        """Frame the sled from a ``VIEWS`` direction: by default from its right side, nose to the
-        right, a little from above."""
+        """Frame the sled and its rails from a ``web.camera.VIEWS`` direction: by default from its right
+        side, nose to the right, a little from above (the 3-D ride opens on ``RIDE_VIEW``)."""
         self.geometry = geometry
         self._draw_triad(geometry)
-        c, s = geometry.center, geometry.size
-        direction = np.array(VIEWS[view], dtype=float)
-        position = c + VIEW_DISTANCE * s * direction / np.linalg.norm(direction)
+        lo, hi = geometry.bounds()
         camera = getattr(self.target, "camera", None)
+        fov, aspect = _view_shape(camera)
+        position, center = views.pose(
+            lo, hi, view, size=geometry.size, fov=fov, aspect=aspect,
+            triangles=geometry.xyz[geometry.all_triangles()], slippers=[s.position for s in geometry.slippers],
+        )  # fmt: skip
         if camera is not None:
             # viser moves look_at along with the position: set the position first, then look_at.
             camera.position = tuple(position)
-            camera.look_at = tuple(c)
+            camera.look_at = tuple(center)
             camera.up_direction = (0.0, 0.0, 1.0)
         else:
             self.target.initial_camera.position = tuple(position)
-            self.target.initial_camera.look_at = tuple(c)
+            self.target.initial_camera.look_at = tuple(center)
 
     def _draw_triad(self, g: StructureGeometry) -> None:
         """The basic x, y, z axes by the rear of the right rail, on the camera's side of it and clear of
@@ -313,7 +321,7 @@ class Session:
                 self.scene.add_label(f"/triad/{name}_label", name, position=tuple(1.15 * tip), anchor="center-center")
 
     def set_view(self, view: str) -> None:
-        """Point the camera along one of ``VIEWS`` at the loaded model."""
+        """Point the camera along one of ``web.camera.VIEWS`` at the loaded model."""
         if self.geometry is not None:
             self.look_at(self.geometry, view)
 
@@ -328,8 +336,10 @@ class Session:
             "3-D view", tuple(LAYERS), initial_value="Model", hint="which shape the 3-D view shows"
         )
         self.layer.on_update(lambda _: self.show_layer(self.layer.value))
-        views = self.gui.add_button_group("View from", tuple(VIEWS), hint="point the camera at the model from here")
-        views.on_click(lambda event: self.set_view(event.target.value))
+        buttons = self.gui.add_button_group(
+            "View from", tuple(views.VIEWS), hint="point the camera at the model from here"
+        )
+        buttons.on_click(lambda event: self.set_view(event.target.value))
         snapshot = self.gui.add_button(
             "Save view as PNG", icon="camera", hint="the 3-D view as this browser draws it, with its colour bar"
         )

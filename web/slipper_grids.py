@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-THESIS_ORDER = ("F1", "F2", "A1", "A2")
+from web.form_text import format_pairs
 
 
 def parse_slippers(text: str) -> dict[str, int] | None:
@@ -21,7 +21,4 @@ def parse_slippers(text: str) -> dict[str, int] | None:
 
 def format_slippers(grids: dict[str, int] | None) -> str:
     """The thesis's order first (F1 F2 A1 A2), then any others by name."""
-    if not grids:
-        return ""
-    names = sorted(grids, key=lambda n: (THESIS_ORDER.index(n) if n in THESIS_ORDER else len(THESIS_ORDER), n))
-    return " ".join(f"{n}={grids[n]}" for n in names)
+    return format_pairs(grids) if grids else ""

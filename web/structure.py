@@ -78,6 +78,12 @@ class StructureGeometry:
     def center(self) -> np.ndarray:
         return 0.5 * (self.xyz.min(axis=0) + self.xyz.max(axis=0))
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) corners of the box holding the model and its rails: what a camera view frames."""
+        points = [self.xyz, *(ends for _, ends in self.rails())]
+        every = np.concatenate(points) if len(self.xyz) else np.zeros((1, 3))
+        return every.min(axis=0), every.max(axis=0)
+
     def all_triangles(self) -> np.ndarray:
         if not self.panels:
             return np.zeros((0, 3), dtype=np.int64)

@@ -5,7 +5,9 @@ uploaded deck), its slipper grids, the swept parameters — slipper stiffness, g
 a comma-separated list (one value: not swept) — the rail profile kind (or both of the thesis's
 kinds, which makes the profile an axis), the run duration, the realizations per case and the
 seed, and the ride's damping (the slippers' — Appendix A's ratios or coefficients — and the modes'),
-gravity and integrator (``sledyne schema ride``). The spec it builds is an ordinary ``StudySpec``
+gravity and integrator (``sledyne schema ride``); and the formulation: the 3-D ride (``complete``,
+the default for an FE model) with its side faces, pads and rails (``web.panels.submit_spatial``), or
+the thesis's planar ride, built as it always was. The spec it builds is an ordinary ``StudySpec``
 document (``sledyne schema study``), previewed as YAML under the form and downloadable; the spec
 of a study already run can be cloned into the form. Before submitting, the slipper grids are
 checked against the picked model (a grid it lacks is named, nothing is submitted); the backend
@@ -24,6 +26,8 @@ from pathlib import PurePath
 import yaml
 
 from web.backend.base import BackendError, JobState
+from web.form_text import number_list
+from web.panels import submit_spatial as spatial
 from web.panels.base import Panel
 from web.panels.pickers import model_picker
 from web.session import Session
@@ -71,17 +75,6 @@ def spec_yaml(spec: dict) -> str:
     return yaml.safe_dump(json.loads(json.dumps(spec)), sort_keys=False, allow_unicode=True)
 
 
-def number_list(text: str, what: str) -> list[float]:
-    """'480000, 960000 1.92e6' → [480000.0, 960000.0, 1920000.0]."""
-    items = [t for t in text.replace(";", ",").replace(",", " ").split() if t]
-    if not items:
-        raise ValueError(f"{what}: give at least one value")
-    try:
-        return [float(t) for t in items]
-    except ValueError:
-        raise ValueError(f"{what}: {text!r} is not a list of numbers") from None
-
-
 def build_spec(
     *,
     name: str,
@@ -99,14 +92,18 @@ def build_spec(
     modal_damping: float = 0.02,
     gravity: bool = True,
     integrator: dict | None = None,
+    spatial_choice: spatial.SpatialChoice | None = None,
 ) -> dict:
     """The StudySpec document of the form (the model is filled in by the backend). ``damping``: the
     slippers' (``{"kind": "appendix_a", "bounce_ratio", "pitch_ratio"}`` or ``{"kind":
     "coefficients", "forward", "aft"}``; None: Appendix A's 0.03, 0.03); ``integrator``: the ride
-    spec's (``{"method": "sledyne", "steps_per_station": 10}``, or ``converged`` with its tolerance)."""
+    spec's (``{"method": "sledyne", "steps_per_station": 10}``, or ``converged`` with its tolerance);
+    ``spatial_choice``: the 3-D fields, which make it a complete-formulation study (None: thesis)."""
     profiles = [dict(p, vmax=vmax) if p["kind"] != "psd" else dict(p) for p in PROFILES[profile]]
+    if spatial_choice is not None:
+        profiles = [spatial.with_rails(p, spatial_choice) for p in profiles]
     base = {
-        "formulation": "thesis",  # the form's fields are the planar ride's (vertical slippers, four of them)
+        "formulation": "thesis",  # the planar ride's fields (vertical slippers, four of them)
         "modes": modes,
         "modal_damping": modal_damping,
         "slippers": {
@@ -124,6 +121,10 @@ def build_spec(
         for (field, axis, path), values in zip(SWEEPS, (stiffness, gap, speed), strict=True)
         if len(values) > 1
     ]
+    if spatial_choice is not None:
+        base["formulation"] = "complete"
+        base["slippers"].update(spatial.slippers_part(spatial_choice))
+        grid += spatial.lateral_axes(spatial_choice)
     if len(profiles) > 1:
         grid.append({"name": "profile", "path": "profile", "values": profiles})
     spec = {
@@ -144,10 +145,9 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
     not silently dropped): the inverse of ``build_spec`` for what the form offers."""
     base = dict(spec.get("base") or {})
     slippers = dict(base.get("slippers") or {})
-    out: dict = {"name": f"{spec.get('name', 'study')} (clone)"}
-    left: list[str] = []
-    if base.get("formulation") not in (None, "thesis"):
-        left.append(f"formulation {base['formulation']} (the form submits the thesis's planar ride)")
+    three_d, left = spatial.spatial_values(spec)
+    # the formulation first: it sets which integrators the form offers
+    out: dict = {"formulation": three_d.pop("formulation"), "name": f"{spec.get('name', 'study')} (clone)"}
     if slippers.get("grids"):
         out["slippers"] = format_slippers(slippers["grids"])
     swept = {a.get("name") or a.get("path"): a for a in spec.get("grid") or []}
@@ -169,7 +169,8 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
         vmax = next((p.get("vmax") for p in profiles if "vmax" in p), None)
         if vmax is not None:
             out["vmax"] = float(vmax)
-    others = [n for n, a in swept.items() if a.get("path") not in {p for _, _, p in SWEEPS} | {"profile"}]
+    known = {p for _, _, p in SWEEPS} | {p for _, _, p in spatial.LATERAL_SWEEPS} | {"profile"}
+    others = [n for n, a in swept.items() if a.get("path") not in known]
     left += [f"swept parameter {n}" for n in others]
     if spec.get("zip"):
         left.append("zipped axes")
@@ -205,15 +206,14 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
     out["integrator"] = next(label for label, m in INTEGRATORS.items() if m == method)
     out["steps_per_station"] = float(integrator.get("steps_per_station", 10.0))
     out["tolerance"] = float(integrator.get("tolerance", 0.005))
-    for key in ("overrides", "lateral", "rails"):
-        if slippers.get(key):
-            left.append(f"slippers.{key}")
-    return out, left
+    if slippers.get("overrides"):
+        left.append("slippers.overrides")
+    return out | three_d, left
 
 
 def _profile_choice(profiles: list[dict]) -> str | None:
-    def bare(p):
-        return {k: v for k, v in p.items() if k not in ("vmax", "seed")}
+    def bare(p):  # the rails and alignment are the 3-D fields'
+        return {k: v for k, v in p.items() if k not in ("vmax", "seed", "rails", "alignment")}
 
     wanted = [bare(p) for p in profiles]
     return next((label for label, ps in PROFILES.items() if [bare(p) for p in ps] == wanted), None)
@@ -231,6 +231,11 @@ class SubmitPanel(Panel):
             self.clone_note = gui.add_markdown("")
         self.name = gui.add_text("Study name", "viewer study")
         self.slippers = gui.add_text("Slipper grids", "", hint="name=grid pairs, e.g. F1=61 F2=63 A1=11 A2=13")
+        self.formulation = gui.add_dropdown(
+            "Formulation",
+            tuple(spatial.FORMULATIONS),
+            hint="formulation (ride spec): complete is the FE model's default",
+        )
         with gui.add_folder("Swept parameters (comma-separated; one value = not swept)"):
             self.stiffness = gui.add_text("Slipper stiffness k", "480000, 960000, 1920000")
             self.gap = gui.add_text("Slipper gap ε", "0.125")
@@ -239,6 +244,7 @@ class SubmitPanel(Panel):
             "Rail profile", tuple(PROFILES), initial_value="Monte Carlo, per slipper (thesis Table 1)"
         )
         self.vmax = gui.add_number("V_max", 0.1, min=1e-6, step=0.01, hint=VMAX_NOTE)
+        self.spatial = spatial.SpatialFields(gui)
         self.duration = gui.add_number("Duration t_f [s]", 2.001, min=0.001, step=0.1)
         self.realizations = gui.add_number("Realizations per case", 1, min=1, max=100000, step=1)
         self.seed = gui.add_number("Seed (0: draw one)", 0, min=0, step=1)
@@ -273,8 +279,8 @@ class SubmitPanel(Panel):
         self.submit.on_click(lambda _: self._submit())
         self.download.on_click(lambda _: self._download())
         self.clone.on_click(lambda _: self._clone())
-        self.damping.on_update(lambda _: self._show_fields())
-        self.integrator.on_update(lambda _: self._show_fields())
+        for control in (self.damping, self.integrator, self.formulation, self.profile, *self.spatial.switches()):
+            control.on_update(lambda _: self._show_fields())
         for control in self._fields():
             control.on_update(lambda _: self._preview())
         session.subscribe("studies-changed", lambda _key: self._list_studies())
@@ -284,13 +290,13 @@ class SubmitPanel(Panel):
             self.name, self.slippers, self.stiffness, self.gap, self.speed, self.profile, self.vmax,
             self.duration, self.realizations, self.seed, self.modes, self.damping, self.bounce_ratio,
             self.pitch_ratio, self.forward, self.aft, self.modal_damping, self.gravity, self.integrator,
-            self.steps, self.tolerance,
+            self.steps, self.tolerance, self.formulation, *self.spatial.controls(),
         ]  # fmt: skip
 
     def start(self) -> None:
         self.models.refresh()
         self._list_studies()
-        self._preview()
+        self._show_fields()
 
     def _show_fields(self) -> None:
         ratios = DAMPING[self.damping.value] == "appendix_a"
@@ -298,8 +304,22 @@ class SubmitPanel(Panel):
             control.visible = ratios
         for control in (self.forward, self.aft):
             control.visible = not ratios
+        complete = self.complete
+        self.spatial.show(complete, psd=self._profile_is_psd())
+        # the complete formulation has the SLEDYNE integrator only (so far): offer no other
+        offered = [label for label, method in INTEGRATORS.items() if method == "sledyne" or not complete]
+        if list(self.integrator.options) != offered:
+            self.choices.refill(self.integrator, offered)
         self.tolerance.visible = INTEGRATORS[self.integrator.value] == "converged"
         self._preview()
+
+    @property
+    def complete(self) -> bool:
+        """The form builds a 3-D (complete-formulation) study."""
+        return spatial.FORMULATIONS[self.formulation.value] == "complete"
+
+    def _profile_is_psd(self) -> bool:
+        return all(p["kind"] == "psd" for p in PROFILES[self.profile.value])
 
     def _preview(self) -> None:
         """The spec the form would submit, as YAML (or why there is none yet)."""
@@ -371,8 +391,8 @@ class SubmitPanel(Panel):
         """Set the form's fields from ``form_values``."""
         grids = values.pop("slippers", None)
         for key, value in values.items():
-            control = {"steps_per_station": self.steps}.get(key) or getattr(self, key)
-            control.value = value
+            control = {"steps_per_station": self.steps}.get(key) or getattr(self, key, None)
+            (control or getattr(self.spatial, key)).value = value
         if grids is not None:
             self.slippers.value = grids  # after the model: picking one fills in its own grids
         self._show_fields()
@@ -401,6 +421,7 @@ class SubmitPanel(Panel):
             self.vmax.label = f"V_max [{u.length}]"
             self.forward.label = f"Forward c_F [{u.force}·s/{u.length}]"
             self.aft.label = f"Aft c_A [{u.force}·s/{u.length}]"
+            self.spatial.set_units(u)
 
     def _upload(self) -> None:
         file = self.upload.value
@@ -443,6 +464,7 @@ class SubmitPanel(Panel):
             modal_damping=float(self.modal_damping.value),
             gravity=bool(self.gravity.value),
             integrator=integrator,
+            spatial_choice=self.spatial.choice(self._profile_is_psd()) if self.complete else None,
         )
 
     def _submit(self) -> None:
