@@ -120,7 +120,7 @@ def test_the_plan_finds_the_mirror_and_only_where_it_is(system, profile):
     dense = np.count_nonzero(arrays.mats[1])
     assert np.count_nonzero(p.m_bq) <= dense // 2 + 2  # symmetric and antisymmetric blocks
     rng = np.random.default_rng(0)
-    mats = tuple(m + 1e-3 * np.abs(m).max() * rng.standard_normal(m.shape) for m in arrays.mats)
+    mats = tuple(m + 1e-3 * np.abs(m).max() * rng.standard_normal(m.shape) if m.size else m for m in arrays.mats)
     skew = codegen.plan(arrays.contacts, arrays.slipper_of, arrays.lateral, mats, "fast")
     assert skew.identity  # nothing to gain: its own coordinates, every entry kept
     assert np.count_nonzero(skew.m_bq) == dense

@@ -70,9 +70,11 @@ class SlipperOverride(_Spec):
     lateral_gap: NonNegative | None = Field(None, description="ε_y of this slipper")
     lateral_damping: NonNegative | None = Field(None, description="c_y of this slipper")
     pad_width: NonNegative | None = Field(None, description="b_s of this slipper")
+    friction: NonNegative | None = Field(None, description="μ of this slipper")
 
     def lateral_fields(self) -> list[str]:
-        names = ("lateral_stiffness", "lateral_gap", "lateral_damping", "pad_width")
+        """The fields only the complete formulation has."""
+        names = ("lateral_stiffness", "lateral_gap", "lateral_damping", "pad_width", "friction")
         return [n for n in names if getattr(self, n) is not None]
 
 
@@ -92,6 +94,13 @@ class SlippersSpec(_Spec):
     lateral: LateralSpec | None = Field(None, description="side faces (complete formulation); none: vertical only")
     pad_width: NonNegative = Field(
         0.0, description="b_s across the railhead (complete formulation): the pad resists roll, k b_s²/4"
+    )
+    friction: NonNegative = Field(
+        0.0,
+        description=(
+            "μ, Coulomb friction of the slipper faces on the railhead (complete formulation): −μ|F| along x at "
+            "each slipper grid, for every contact force F"
+        ),
     )
     rails: dict[str, str] | None = Field(
         None,
@@ -291,6 +300,8 @@ def _check_thesis(spec: RideSpec) -> None:
         raise ValueError(f"slippers.lateral: {planar}")
     if sl.pad_width:
         raise ValueError(f"slippers.pad_width: {planar}")
+    if sl.friction:
+        raise ValueError(f"slippers.friction: {planar}")
     if sl.rails is not None:
         raise ValueError(f"slippers.rails: {planar}")
     for name, ov in sl.overrides.items():

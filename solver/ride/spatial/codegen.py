@@ -27,6 +27,7 @@ process and an edit of any of them gives a new module (compiled afresh, about a 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib.util
 import os
@@ -62,6 +63,7 @@ class Plan:
     omega_sq: np.ndarray
     damping: np.ndarray
     pairs: tuple  # ((i, j, sign), …) boundary DOFs paired
+    friction: np.ndarray | None = None  # (C, n) μ_c X_s rows (physical η), None without friction
 
     @property
     def identity(self) -> bool:
@@ -100,12 +102,20 @@ def _drop(A: np.ndarray, tol: float) -> np.ndarray:
 
 def plan(contacts, slipper_of, lateral, mats, kind: str = "fast") -> Plan:
     """``exact`` or ``fast`` (module docstring) for the arrays ``ride_batch`` is given."""
-    s_inv, m_bq, k_bb, omega_sq, damping = (np.asarray(m, float) for m in mats)
-    nb = m_bq.shape[0]
+    s_inv, m_bq, k_bb, omega_sq, damping, friction = (np.asarray(m, float) for m in mats)
+    friction = friction if friction.shape[0] else None
     if kind == "exact":
-        return Plan(np.eye(nb), np.eye(nb), k_bb, True, m_bq, s_inv, omega_sq, damping, ())
+        nb = m_bq.shape[0]
+        return Plan(np.eye(nb), np.eye(nb), k_bb, True, m_bq, s_inv, omega_sq, damping, (), friction)
     if kind != "fast":
         raise ValueError(f"unknown plan {kind!r} (exact, fast)")
+    fast = _fast_plan(contacts, slipper_of, lateral, s_inv, m_bq, k_bb, omega_sq, damping)
+    return fast if friction is None else dataclasses.replace(fast, friction=_drop(friction, NEGLIGIBLE))
+
+
+def _fast_plan(contacts, slipper_of, lateral, s_inv, m_bq, k_bb, omega_sq, damping) -> Plan:
+    """The ``fast`` plan's mirror blocks (module docstring), or the physical coordinates where they save nothing."""
+    nb = m_bq.shape[0]
     pairs = mirror_pairs(contacts, slipper_of, lateral)
     P = np.eye(nb)
     for i, j, sign in pairs:  # columns i, j: e_i + s e_j (sum), e_i − s e_j (difference)
@@ -174,6 +184,7 @@ def program(p: Plan, contacts: np.ndarray) -> list[tuple]:
     for i in range(nb):  # u̇_b passes through: stored now, so u̇_b is not held to the end (register pressure)
         g.ops.append(("store", "", "f", i, ud[i]))
     e_terms: dict[int, list] = {i: [] for i in range(nb)}
+    q_terms: dict[int, list] = {j: [] for j in range(k)}  # the modal rows' friction terms
     for c in range(contacts.shape[0]):
         dof, roll, lever = int(contacts[c, C.C_DOF]), int(contacts[c, C.C_ROLL]), float(contacts[c, C.C_LEVER])
         rail = g.op(
@@ -195,6 +206,12 @@ def program(p: Plan, contacts: np.ndarray) -> list[tuple]:
         e_terms[dof].append((None, tot))
         if lever != 0.0:
             e_terms[roll].append((lever, tot))
+        if p.friction is not None and np.any(p.friction[c] != 0.0):  # −|F_c| μ_c X_s, as kernel._contact_forces
+            slide = g.op("abs", tot)
+            for i in np.flatnonzero(p.friction[c, :nb]):
+                e_terms[int(i)].append((-float(p.friction[c, i]), slide))
+            for j in np.flatnonzero(p.friction[c, nb:]):
+                q_terms[int(j)].append((-float(p.friction[c, nb + j]), slide))
     e = []
     for i in range(nb):  # e_i = f_b − K_bb u_b + Σ_c B_cᵀF_c (the generic order), or f_b + Σ_c B_cᵀF_c
         acc = f"l{i}"
@@ -212,7 +229,8 @@ def program(p: Plan, contacts: np.ndarray) -> list[tuple]:
         qd = g.op("load", "y", n + nb + j)
         g.ops.append(("store", "", "f", nb + j, qd))  # q̇ passes through: stored now, not held to the end
         acc = g.op("fma", float(-p.damping[j]), qd, f"l{nb + j}") if p.damping[j] else f"l{nb + j}"
-        gq.append(g.op("fma", float(-p.omega_sq[j]), g.op("load", "y", nb + j), acc) if p.omega_sq[j] else acc)
+        acc = g.op("fma", float(-p.omega_sq[j]), g.op("load", "y", nb + j), acc) if p.omega_sq[j] else acc
+        gq.append(g.chain(acc, q_terms[j]))  # then friction, contact by contact (kernel._modal_friction)
     h = []
     for i in range(nb):  # h_i = (Pᵀ e)_i − (K̃ w)_i − (M̃_bq g)_i
         acc = e[i] if p.identity else g.chain(None, [(p.P[j, i], e[j]) for j in range(nb) if p.P[j, i]])

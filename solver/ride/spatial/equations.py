@@ -140,10 +140,13 @@ def cg_station(system: SpatialSystem) -> float:
 
 
 def accelerations(system: SpatialSystem, eta, eta_dot, rail, rail_rate, load) -> tuple[np.ndarray, ContactForces]:
-    """η̈ (R, n) and the contact forces, for states η, η̇ (R, n) and rails (R, C)."""
+    """η̈ (R, n) and the contact forces, for states η, η̇ (R, n) and rails (R, C); with friction,
+    each contact adds −|F_c| μ_c X_s (``SpatialSystem.friction_rows``)."""
     forces = contact_forces(system, eta, eta_dot, rail, rail_rate)
     B = system.contact_matrix()
     rhs = load + forces.total @ B - eta_dot @ system.damping.T - eta @ system.stiffness.T
+    if system.friction_rows is not None:
+        rhs = rhs - np.abs(forces.total) @ system.friction_rows
     return np.linalg.solve(system.mass, rhs.T).T, forces
 
 

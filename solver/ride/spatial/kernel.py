@@ -77,8 +77,10 @@ def _boundary_forces(y, acc, load, k_bb, nb, VL):
 
 
 @_inline
-def _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full):
-    """The gap law at every contact (eqs. 16-19), added onto the boundary rows of acc."""
+def _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full, friction, nb):
+    """The gap law at every contact (eqs. 16-19), added onto the boundary rows of acc, each with its
+    friction −|F_c| μ_c X_s on them (``friction`` rows; none without friction: F_c is then kept in
+    ``ws`` for the modal rows, ``_modal_friction``)."""
     for c in range(contacts.shape[0]):
         dof, roll, lever = int(contacts[c, C_DOF]), int(contacts[c, C_ROLL]), contacts[c, C_LEVER]
         k, damping, gap, frac = contacts[c, C_K], contacts[c, C_C], contacts[c, C_GAP], fraction[c]
@@ -94,6 +96,11 @@ def _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full):
             sp, dm, tot, st = natural_slipper_force(r, rate, k, damping, gap)
             acc[dof * VL + b] += tot
             acc[roll * VL + b] = fma(lever, tot, acc[roll * VL + b])
+            if friction.shape[0] > 0:
+                for i in range(nb):
+                    if friction[c, i] != 0.0:
+                        acc[i * VL + b] = fma(-friction[c, i], abs(tot), acc[i * VL + b])
+                ws[(planar.WS_ROWS * c + planar.W_TOTAL) * VL + b] = tot
             if full:
                 ws[(planar.WS_ROWS * c + planar.W_SPRING) * VL + b] = sp
                 ws[(planar.WS_ROWS * c + planar.W_DAMPER) * VL + b] = dm
@@ -103,19 +110,34 @@ def _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full):
 
 
 @_inline
+def _modal_friction(ws, acc, friction, nb, k, VL):
+    """g_j −= Σ_c |F_c| μ_c X_s,j, contact by contact (F_c from ``_contact_forces``)."""
+    for j in range(k):
+        for c in range(friction.shape[0]):
+            fr = friction[c, nb + j]
+            if fr != 0.0:
+                for b in range(VL):
+                    total = ws[(planar.WS_ROWS * c + planar.W_TOTAL) * VL + b]
+                    acc[(nb + j) * VL + b] = fma(-fr, abs(total), acc[(nb + j) * VL + b])
+
+
+@_inline
 def evaluate(y, f, rails, ws, acc, tag, v, fraction, load, contacts, mats, full):
     """f = dy/dt for every lane, y = (η, η̇). ``acc`` is scratch of n rows; ``load`` is f(t) (n,);
-    ``mats`` = (S⁻¹, M_bq, K_bb, Λ, D) (``SpatialArrays``); ``full`` stores the contacts in ``ws``."""
+    ``mats`` = (S⁻¹, M_bq, K_bb, Λ, D, friction rows) (``SpatialArrays``); ``full`` stores the
+    contacts in ``ws``."""
     VL = len(tag)
-    s_inv, m_bq, k_bb, omega_sq, damping = mats
+    s_inv, m_bq, k_bb, omega_sq, damping, friction = mats
     nb, k = m_bq.shape[0], m_bq.shape[1]
     n = nb + k
     _boundary_forces(y, acc, load, k_bb, nb, VL)
-    _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full)
+    _contact_forces(y, rails, ws, acc, contacts, fraction, v, n, VL, full, friction, nb)
     for j in range(k):  # g_j = f_q − ω_j² q_j − 2ξ_jω_j q̇_j
         w2, d = omega_sq[j], damping[j]
         for b in range(VL):
             acc[(nb + j) * VL + b] = fma(-w2, y[(nb + j) * VL + b], fma(-d, y[(n + nb + j) * VL + b], load[nb + j]))
+    if friction.shape[0] > 0:
+        _modal_friction(ws, acc, friction, nb, k, VL)
     for i in range(nb):  # f_b − M_bq g
         for j in range(k):
             m = m_bq[i, j]

@@ -66,6 +66,11 @@ class _Lanes:
     def fma(self, a, x, c):
         return self.b.call(self._fma, [a, x, c])
 
+    def abs(self, x):
+        suffix = f"v{self.width}f64" if self.width > 1 else "f64"
+        fabs = cgutils.get_or_insert_function(self.b.module, ir.FunctionType(self.vt, [self.vt]), f"llvm.fabs.{suffix}")
+        return self.b.call(fabs, [x])
+
     def splat(self, x):
         if self.width == 1:
             return x
@@ -130,6 +135,8 @@ def emit_program(ops, vec: _Lanes, shared: dict, load, store) -> None:
             values[dest] = builder.fmul(val(op[2]), val(op[3]))
         elif kind == "neg":
             values[dest] = builder.fneg(val(op[2]))
+        elif kind == "abs":
+            values[dest] = vec.abs(val(op[2]))
         elif kind == "slipper":  # contact.natural_slipper_force, operation for operation
             (sp, dm, tot, st), r, rate = dest, val(op[2]), val(op[3])
             k, c, gap = op[4], op[5], op[6]

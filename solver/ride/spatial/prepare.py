@@ -262,10 +262,14 @@ def _provisional_laws(spec: RideSpec, grids: dict[str, int]):
         laws.append(SlipperLaw(
             name, grid, pick("stiffness", sl.stiffness), pick("gap", sl.gap), 0.0,
             pick("lateral_stiffness", lat.stiffness if lat else 0.0), pick("lateral_gap", lat.gap if lat else 0.0),
-            0.0, pick("pad_width", sl.pad_width),
+            0.0, pick("pad_width", sl.pad_width), friction=pick("friction", sl.friction),
         ))  # fmt: skip
     if lat is None and not any(s.lateral_stiffness for s in laws):
         notes.append("no slipper holds the sled sideways (slippers.lateral): sway and yaw are free")
+    if any(s.friction for s in laws):
+        mu = ", ".join(f"{s.name} {s.friction:g}" for s in laws)
+        notes.append(f"Coulomb friction μ ({mu}): −μ|F| along x at each slipper grid for every contact force F; "
+                     "the static start balances the loads without it")  # fmt: skip
     return laws, notes
 
 
@@ -282,8 +286,7 @@ def _damped(spec: RideSpec, laws: list[SlipperLaw], cb, stations: dict[str, floa
             cy = sl.lateral.damping if sl.lateral is not None and sl.lateral.damping is not None else cv
             if sl.lateral is None or sl.lateral.damping is None:
                 notes.append(f"slipper {law.name}: lateral damping c_y = c_s = {cv:.6g} (ASSUMED: none given)")
-        out.append(SlipperLaw(law.name, law.grid, law.vertical_stiffness, law.vertical_gap, cv,
-                              law.lateral_stiffness, law.lateral_gap, cy or 0.0, law.pad_width, law.rail))  # fmt: skip
+        out.append(dataclasses.replace(law, vertical_damping=cv, lateral_damping=cy or 0.0))
     return out, notes
 
 

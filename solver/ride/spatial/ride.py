@@ -53,7 +53,7 @@ class SpatialArrays:
     contacts: np.ndarray  # (C, CONTACT_COLUMNS)
     slipper_of: np.ndarray  # (C,) slipper index
     lateral: np.ndarray  # (C,) 1 for a lateral contact
-    mats: tuple  # (S⁻¹, M_bq, K_bb, Λ, D)
+    mats: tuple  # (S⁻¹, M_bq, K_bb, Λ, D, friction rows (C or 0, n))
 
 
 def spatial_arrays(system: SpatialSystem, tracks: list[int]) -> SpatialArrays:
@@ -75,6 +75,7 @@ def spatial_arrays(system: SpatialSystem, tracks: list[int]) -> SpatialArrays:
         np.ascontiguousarray(K[:nb, :nb]),
         np.ascontiguousarray(np.diag(K)[nb:]),
         np.ascontiguousarray(np.diag(system.damping)[nb:]),
+        np.ascontiguousarray(system.friction_matrix()),
     )
     slipper_of = np.array([names.index(c.slipper) for c in system.contacts], dtype=np.int64)
     lateral = np.array([c.direction == LATERAL for c in system.contacts], dtype=np.int64)

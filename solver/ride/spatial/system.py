@@ -10,6 +10,12 @@ rigid-body and constraint-mode damping come from the slipper dampers only, as in
 
 The downtrack motion is prescribed, so the structure's fore-aft rigid coordinate — mass-orthogonal
 to every other and without stiffness — is not integrated: the propulsion supplies its force.
+
+Coulomb friction (optional, μ per slipper): every contact's face slides forward on the railhead at
+the sled's speed v > 0, so its friction is −μ|F_c| along x at the slipper grid, whatever the sign of
+F_c; its generalized force is −μ|F_c| X_s, X_s the η-row of the grid's fore-aft motion
+(``friction_rows``). Its resultant goes to the prescribed downtrack motion; what acts on the ride is
+its moment about the cg (the grids sit below it) and its work on the elastic modes.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import numpy as np
 
 from solver.fe.craig_bampton import BoundaryDof, CraigBamptonModel, reduce_at_slippers
 from solver.fe.model import StructuralModel
+from solver.ride.errors import RideInputError
 
 VERTICAL, LATERAL = "vertical", "lateral"
 RIGHT_RAIL, LEFT_RAIL, MONORAIL = "right", "left", "rail"  # the profile tracks the slippers read
@@ -43,6 +50,7 @@ class SlipperLaw:
     lateral_damping: float = 0.0
     pad_width: float = 0.0
     rail: str = RIGHT_RAIL
+    friction: float = 0.0  # μ, Coulomb friction of its faces on the railhead
 
     @property
     def components(self) -> str:
@@ -91,6 +99,12 @@ class SpatialSystem:
     rigid_coordinates: np.ndarray  # (n, 6) η of the rigid motions x, y, z, rx, ry, rz about the cg
     elastic_frequencies_hz: np.ndarray  # the fixed-interface modes kept
     notes: list[str] = field(default_factory=list)
+    # (contacts, n) μ_c X_s: contact c's friction adds −|F_c| times its row; (0, n) when no slipper has μ
+    friction_rows: np.ndarray | None = None
+
+    def friction_matrix(self) -> np.ndarray:
+        """``friction_rows``, (0, n) when there is no friction."""
+        return self.friction_rows if self.friction_rows is not None else np.zeros((0, self.n_dof))
 
     @property
     def n_dof(self) -> int:
@@ -140,13 +154,14 @@ def spatial_system(
     notes = list(cb.notes)
     if not keep.all():
         notes.append("the fore-aft rigid coordinate is prescribed by the downtrack motion and not integrated")
+    contacts = tuple(c for s in slippers for c in _contacts(s, index, stations[s.name]))
     return SpatialSystem(
         units=cb.units,
         coordinates=tuple(kept),
         mass=cb.mass[sub],
         damping=np.diag(modal[keep]),
         stiffness=cb.stiffness[sub],
-        contacts=tuple(c for s in slippers for c in _contacts(s, index, stations[s.name])),
+        contacts=contacts,
         slippers=tuple(slippers),
         gravity_force=cb.translation_inertia[keep, 2],
         downtrack_inertia=cb.translation_inertia[keep, 0],
@@ -155,7 +170,22 @@ def spatial_system(
         rigid_coordinates=cb.rigid_coordinates[keep],
         elastic_frequencies_hz=cb.frequencies_hz[~cb.rigid],
         notes=notes,
+        friction_rows=_friction_rows(cb, slippers, contacts, keep),
     )
+
+
+def _friction_rows(cb: CraigBamptonModel, slippers: list[SlipperLaw], contacts, keep) -> np.ndarray | None:
+    """μ_c X_s for every contact (module docstring), None when no slipper has friction. X_s is the
+    basis row of the slipper grid's T1, so a reduction without a basis cannot carry friction."""
+    mu = {s.name: s.friction for s in slippers}
+    if not any(mu.values()):
+        return None
+    if cb.basis.shape[0] == 0:
+        raise RideInputError("slippers.friction", "this reduced model has no basis (mode shapes), so the "
+                             "slippers' fore-aft motion, on which friction works, is unknown")  # fmt: skip
+    grid = {s.name: s.grid for s in slippers}
+    rows = [mu[c.slipper] * cb.basis[cb.grid_rows(grid[c.slipper]).start, keep] for c in contacts]
+    return np.ascontiguousarray(rows)
 
 
 def _axis(component: int) -> str:
