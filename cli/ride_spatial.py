@@ -22,6 +22,8 @@ def report(args, prep, result, elapsed) -> int:
         return _ensemble(args, prep, result, elapsed)
     ens, history = result
     summary = SpatialRide(prep.system, ens, history).summary() | {"notes": prep.notes, "elapsed_s": elapsed}
+    if getattr(ens, "integration", None) is not None:  # converged mode: its levels and error estimate
+        summary["integrator"] = ens.integration.as_dict()
     if prep.spec.inertial.enabled and prep.structural_model is not None:
         summary["inertial"] = _inertial(args, prep, ens)
     if args.history:
@@ -66,7 +68,10 @@ def _print(prep, s: dict) -> None:
     out.write(f"  {sysm.n_dof} coordinates ({sysm.n_boundary} at the slippers, "
               f"{sysm.n_dof - sysm.n_boundary} modes and free rigid motions), {len(sysm.contacts)} contacts\n")  # fmt: skip
     i = s["integrator"]
-    out.write(f"  integrator sledyne: h = {i['step']:.6g} s, {i['n_steps']} steps; {s['elapsed_s']:.3g} s\n\n")
+    out.write(f"  integrator {i['method']}: h = {i['step']:.6g} s, {i['n_steps']} steps{_converged(i)}; "
+              f"{s['elapsed_s']:.3g} s\n")  # fmt: skip
+    _levels(out, i)
+    out.write("\n")
     out.write(
         f"{'slipper':<8}"
         + "".join(f"{k + ' ' + F:>16}{'time s':>9}" for k in ("vertical", "lateral", "resultant"))
@@ -102,6 +107,34 @@ def _print(prep, s: dict) -> None:
         out.write(f"history: {s['history']['note']}\n")
 
 
+def _converged(i: dict) -> str:
+    """Converged mode's part of the integrator line, worded as the planar ride's (``cli.ride``)."""
+    if i["method"] != "converged":
+        return ""
+    est = i["error_estimate"]
+    levels = f"{len(i['levels'])} levels, " if "levels" in i else ""
+    return (f", {levels}located contact changes {i['events']}, error estimate "
+            f"{est if est is None else f'{est:.3g}'} (tolerance {i['tolerance']:g}, "
+            f"{'converged' if i['converged'] else 'NOT converged'})")  # fmt: skip
+
+
+def _levels(out, i: dict) -> None:
+    """A single converged ride's levels: step, steps, located changes, change of the peaks by kind
+    (each |Δ peak| over the slipper's resultant peak, the largest over slippers)."""
+    if "levels" not in i:
+        return
+    out.write(
+        f"  {'level':>5}{'h s':>13}{'steps':>8}{'changes':>9}" + "".join(f"{'Δ ' + k:>13}" for k in _KINDS) + "\n"
+    )
+    for n, lv in enumerate(i["levels"]):
+        by_kind = lv["relative_change_by_kind"] or {}
+        cells = "".join(f"{by_kind[k]:>13.3g}" if k in by_kind else f"{'—':>13}" for k in _KINDS)
+        out.write(f"  {n:>5}{lv['step']:>13.6g}{lv['steps']:>8}{lv['events']:>9}{cells}\n")
+
+
+_KINDS = ("vertical", "lateral", "resultant")
+
+
 def _ensemble(args, prep, ens, elapsed) -> int:
     ok = ens.status == 0
     kinds = ("vertical", "lateral", "resultant")
@@ -115,11 +148,16 @@ def _ensemble(args, prep, ens, elapsed) -> int:
         "notes": prep.notes,
         "divergence": [m for m in ens.divergence if m],
     }
+    if getattr(ens, "integration", None) is not None:  # converged mode: each realization's estimate
+        summary["integrator"] = ens.integration.as_dict()
     if args.json:
         print_json(_finite(summary))
         return 0
     out = sys.stdout
     out.write(f"ensemble of {summary['realizations']} 3-D rides ({summary['diverged']} diverged) in {elapsed:.3g} s\n")
+    if "integrator" in summary:
+        i = summary["integrator"]
+        out.write(f"integrator converged: finest h = {i['step']:.6g} s{_converged(i)}\n")
     F = prep.system.units
     for kind, by_slipper in stats.items():
         out.write(

@@ -328,10 +328,6 @@ def _check_complete(spec: RideSpec) -> None:
         raise ValueError(
             "gravity_on_modes: the complete formulation always loads every coordinate with the weight (the option is formulation: thesis's)"
         )
-    if spec.integrator.method != "sledyne":
-        raise ValueError(
-            "integrator.method: the complete formulation has the sledyne integrator only so far (formulation: thesis has converged mode)"
-        )
     if spec.slippers.no_sign_change:
         raise ValueError("slippers.no_sign_change: not in the complete formulation yet (formulation: thesis has it)")
     for name in spec.slippers.overrides:

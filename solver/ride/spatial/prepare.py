@@ -57,6 +57,7 @@ class PreparedSpatialRide:
             gravity=s.gravity,
             aero=s.aero.loads() if s.aero is not None else None,
             steps_per_station=s.integrator.steps_per_station,
+            integrator=s.integrator,  # converged mode's options reach ``simulate`` (studies too)
             initial=s.initial,
             divergence_bound=s.divergence_bound,
         )

@@ -25,6 +25,7 @@ from solver.ride.errors import RideDivergenceError, RideInputError
 from solver.ride.kernel import WS_ROWS
 from solver.ride.problem import initial_state
 from solver.ride.records import Samples
+from solver.ride.spatial.converged import ride_converged
 from solver.ride.spatial.equations import AERO_NOTE, AeroWrench, aero_wrench, external_load, static_state
 from solver.ride.spatial.integrator import S_A, Work, ride_batch
 from solver.ride.spatial.kernel import (
@@ -163,6 +164,7 @@ class SpatialEnsembleResult:
     step: float
     n_steps: int
     notes: list[str] = field(default_factory=list)
+    integration: object | None = None  # converged mode's ``converged.ConvergedReport`` (None: SLEDYNE mode)
 
     def peak_force(self, kind: str = "resultant") -> np.ndarray:
         """(R, S) largest |F| of each slipper: ``vertical``, ``lateral`` or ``resultant``."""
@@ -202,9 +204,15 @@ def simulate(
     divergence_bound: float | None = None,
     threads: int | None = None,
     lanes: int | None = None,
+    integrator=None,
 ) -> tuple[SpatialEnsembleResult, list[SpatialHistory] | None]:
     """Ride every realization of ``profile`` (model units throughout); ``aero``: the quasi-steady loads
-    (thrust, drag, lift tables), their resultant applied to the rigid body (``equations.aero_wrench``)."""
+    (thrust, drag, lift tables), their resultant applied to the rigid body (``equations.aero_wrench``);
+    ``integrator``: the spec's options, ``ConvergedOptions`` for converged mode (``converged``, its
+    steps_per_station then h₀'s), else SLEDYNE mode."""
+    converged = getattr(integrator, "method", "sledyne") == "converged"
+    if converged:
+        steps_per_station = integrator.steps_per_station
     velocity = velocity if isinstance(velocity, Velocity) else Velocity.constant(float(velocity))
     if not duration > 0:
         raise RideInputError("duration", f"must be positive, got {duration}")
@@ -232,8 +240,14 @@ def simulate(
     bound = float(divergence_bound) if divergence_bound is not None else units.length_per_foot
     every = int(history_every)
     threads = threads or os.cpu_count() or 1
-    VL = int(lanes) if lanes else batch_lanes(heights.shape[0], threads)
     loads = (load_g, load_a, load_aero)
+    if converged:  # each realization refined on its own, one a thread (issue 14)
+        parts, report = ride_converged(system, heights, profile.spacing, arrays, velocity, wrench, loads, y0, h,
+                                       n_steps, every, bound, integrator, threads)  # fmt: skip
+        ens, histories = _assemble(system, parts, heights.shape[0], duration, h, n_steps, every, notes, bound)
+        ens.integration = report
+        return ens, histories
+    VL = int(lanes) if lanes else batch_lanes(heights.shape[0], threads)
     run = _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL)
     starts = range(0, heights.shape[0], VL)
     workers = max(1, min(threads, len(starts)))
