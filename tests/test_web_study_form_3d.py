@@ -226,53 +226,71 @@ def sled():
     return build_geometry(load_model(EXAMPLES / "mx_forebody_a.bdf"), GRIDS)
 
 
+def _slipper_points(g) -> np.ndarray:
+    return camera.marker_points([s.position for s in g.slippers], g.size)  # as the session gives them
+
+
 def _ride_pose(g, aspect=camera.ASPECT):
     lo, hi = g.bounds()
     return camera.pose(lo, hi, camera.RIDE_VIEW, size=g.size, aspect=aspect, triangles=g.xyz[g.all_triangles()],
-                       slippers=[s.position for s in g.slippers])  # fmt: skip
+                       slippers=_slipper_points(g))  # fmt: skip
 
 
 @pytest.mark.parametrize("aspect", [0.6, 0.8, 1.6])
 def test_the_ride_view_frames_the_sled_and_both_rails_from_aft_left_above(sled, aspect):
     lo, hi = sled.bounds()
-    rails = np.concatenate([ends for _, ends in sled.rails()])
-    assert len(rails) == 4 and np.all(rails >= lo) and np.all(rails <= hi)  # both rails are in the box
     position, target = _ride_pose(sled, aspect)
-    assert np.allclose(target, 0.5 * (lo + hi))
     assert position[0] < lo[0]  # aft of the sled and of its rails' ends
-    assert position[1] > hi[1]  # on the left (+y), outside the left rail
-    assert position[2] > hi[2]  # above the sled, so above the rail plane (z of the rails: lo)
+    assert position[1] > 0.5 * (lo[1] + hi[1]) + 0.1 * sled.size  # on the left (+y) of the track
+    rail_plane = max(ends[:, 2].max() for _, ends in sled.rails())
+    assert position[2] > rail_plane + 0.05 * sled.size  # above the rail plane
     forward, right, up = camera.camera_axes(position - target)
     assert forward[0] > abs(forward[1])  # looking downtrack more than across
     assert 5 < np.degrees(np.arcsin(-forward[2])) < 45  # and down, slightly
     tan_y = np.tan(0.5 * camera.FOV)  # viser's default field of view
-    for corner in camera.box_corners(lo, hi):  # every corner of the box inside the frustum
-        q = corner - position
+
+    def in_view(point) -> bool:
+        q = np.asarray(point) - position
         depth = q @ forward
-        assert depth > 0
-        assert abs(q @ right) <= tan_y * aspect * depth * (1 + 1e-12)
-        assert abs(q @ up) <= tan_y * depth * (1 + 1e-12)
+        return depth > 0 and abs(q @ right) <= tan_y * aspect * depth and abs(q @ up) <= tan_y * depth
+
+    corners = camera.box_corners(lo, hi)
+    assert all(in_view(corner) for corner in corners)  # the whole box of the sled and its rails
+    depth = (corners - position) @ forward
+    for axis in (right, up):  # centred: the box reaches as far either way
+        across = ((corners - position) @ axis) / depth
+        assert abs(across.max() + across.min()) < 1e-9 * np.abs(across).max()
+    rails = dict(sled.rails())
+    assert len(rails) == 2
+    for label, ends in rails.items():  # each rail, end to end
+        assert all(in_view(end) for end in ends), label
 
 
 def test_no_panel_hides_a_slipper_from_the_ride_view(sled):
-    triangles, slippers = sled.xyz[sled.all_triangles()], [s.position for s in sled.slippers]
-    position, _ = _ride_pose(sled)
-    assert not camera.hidden(position, slippers, triangles).any()
-    # the old opening view, from the right, looks at the left rail's slippers through the sled's side
+    triangles, points = sled.xyz[sled.all_triangles()], _slipper_points(sled)
     lo, hi = sled.bounds()
+    position, target = _ride_pose(sled)
+    assert _names(sled, camera.hidden(position, points, triangles)) == []
+    elevation = np.degrees(np.arcsin((position - target)[2] / np.linalg.norm(position - target)))
+    # the old opening view, from the right, looks at the left rail's slippers through the sled's side
     old, _ = camera.pose(lo, hi, "3/4", size=sled.size)
-    assert _names(sled, camera.hidden(old, slippers, triangles)) == ["F2", "A2"]
-    # and from 30° up the deck hides the far rail's forward slipper: why the view is lowered
+    assert _names(sled, camera.hidden(old, points, triangles)) == ["F2", "A2"]
+    # and from 30° up the deck hides the far rail's forward slipper: why the view is lowered (to 15°)
     high = camera.pose(lo, hi, camera.RIDE_VIEW, size=sled.size)[0]  # no panels given: the first elevation
-    assert _names(sled, camera.hidden(high, slippers, triangles)) == ["F1"]
+    assert _names(sled, camera.hidden(high, points, triangles)) == ["F1"]
+    assert 5 < elevation < camera.AFT_ELEVATIONS[0]
 
 
 def _names(sled, hidden) -> list[str]:
-    return [s.name for s, h in zip(sled.slippers, hidden, strict=True) if h]
+    """The slippers of which a point (of ``_slipper_points``'s two each) is hidden."""
+    per_slipper = np.asarray(hidden).reshape(len(sled.slippers), -1).any(axis=1)
+    return [s.name for s, h in zip(sled.slippers, per_slipper, strict=True) if h]
 
 
-def test_a_view_is_never_nearer_than_before_the_views_were_framed(sled):
+def test_the_older_views_stand_where_they_stood(sled):
     lo, hi = sled.bounds()
-    for view in camera.VIEWS:
-        position, target = camera.pose(lo, hi, view, size=sled.size)
-        assert np.linalg.norm(position - target) >= camera.VIEW_DISTANCE * sled.size - 1e-9
+    for view in ("3/4", "Front", "Side", "Top"):
+        position, target = camera.pose(lo, hi, view, size=sled.size, aspect=1.0)
+        direction = np.asarray(camera.VIEWS[view]) / np.linalg.norm(camera.VIEWS[view])
+        assert np.allclose(target, 0.5 * (lo + hi)) and np.allclose(target[:2], sled.center[:2])
+        assert np.allclose(position, target + camera.VIEW_DISTANCE * sled.size * direction), view

@@ -283,16 +283,17 @@ class Session:
         self._url.content = f'<img src="data:," alt="" style="display:none" onerror="{html.escape(script)}">'
 
     def look_at(self, geometry: StructureGeometry, view: str = "3/4") -> None:
-        """Frame the sled and its rails from a ``web.camera.VIEWS`` direction: by default from its right
-        side, nose to the right, a little from above (the 3-D ride opens on ``RIDE_VIEW``)."""
+        """Frame the sled from a ``web.camera.VIEWS`` direction: by default from its right side, nose to
+        the right, a little from above (the 3-D ride opens on ``web.camera.RIDE_VIEW``)."""
         self.geometry = geometry
         self._draw_triad(geometry)
         lo, hi = geometry.bounds()
         camera = getattr(self.target, "camera", None)
         fov, aspect = _view_shape(camera)
+        slippers = views.marker_points([s.position for s in geometry.slippers], geometry.size)
         position, center = views.pose(
             lo, hi, view, size=geometry.size, fov=fov, aspect=aspect,
-            triangles=geometry.xyz[geometry.all_triangles()], slippers=[s.position for s in geometry.slippers],
+            triangles=geometry.xyz[geometry.all_triangles()], slippers=slippers,
         )  # fmt: skip
         if camera is not None:
             # viser moves look_at along with the position: set the position first, then look_at.
