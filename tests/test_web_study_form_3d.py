@@ -136,7 +136,6 @@ def test_the_form_opens_on_the_complete_formulation_with_units_on_the_3d_fields(
     assert panel.spatial.lateral_gap.label == "Side clearance ε_y [in]"
     assert panel.spatial.lateral_damping.label == "Side damping c_y [lbf·s/in]"
     assert panel.spatial.pad_width.label == "Pad width b_s [in]"
-    assert "converged" not in " ".join(panel.integrator.options)  # the complete formulation has SLEDYNE's only
     assert panel.spatial.alignment.disabled  # the opening profile is Monte Carlo: no alignment tracks
 
 
@@ -150,6 +149,7 @@ def test_submitted_the_3d_form_stores_a_complete_study_with_the_lateral_values(f
     assert base["formulation"] == "complete"
     assert base["slippers"]["lateral"] == {"stiffness": 480000.0, "gap": 0.05, "damping": 40.0}
     assert base["slippers"]["pad_width"] == 1.5 and base["slippers"]["rails"]["A2"] == "left"
+    assert base["integrator"] == {"method": "sledyne", "steps_per_station": 10.0}
     form.spatial.pad_width.value = 0.0
     form.spatial.slipper_rails.value = ""
 
@@ -183,7 +183,6 @@ def test_the_alignment_applies_to_a_psd_profile(form):
 def test_a_thesis_choice_carries_no_lateral_field_and_builds_what_it_always_did(form):
     form.formulation.value = THESIS
     assert not form.spatial.folder.visible
-    assert any("converged" in o for o in form.integrator.options)
     spec = form.form_spec()
     assert spec["base"]["formulation"] == "thesis"
     assert not any(k in spec["base"]["slippers"] for k in LATERAL_KEYS)

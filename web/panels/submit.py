@@ -146,7 +146,6 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
     base = dict(spec.get("base") or {})
     slippers = dict(base.get("slippers") or {})
     three_d, left = spatial.spatial_values(spec)
-    # the formulation first: it sets which integrators the form offers
     out: dict = {"formulation": three_d.pop("formulation"), "name": f"{spec.get('name', 'study')} (clone)"}
     if slippers.get("grids"):
         out["slippers"] = format_slippers(slippers["grids"])
@@ -304,12 +303,7 @@ class SubmitPanel(Panel):
             control.visible = ratios
         for control in (self.forward, self.aft):
             control.visible = not ratios
-        complete = self.complete
-        self.spatial.show(complete, psd=self._profile_is_psd())
-        # the complete formulation has the SLEDYNE integrator only (so far): offer no other
-        offered = [label for label, method in INTEGRATORS.items() if method == "sledyne" or not complete]
-        if list(self.integrator.options) != offered:
-            self.choices.refill(self.integrator, offered)
+        self.spatial.show(self.complete, psd=self._profile_is_psd())
         self.tolerance.visible = INTEGRATORS[self.integrator.value] == "converged"
         self._preview()
 
