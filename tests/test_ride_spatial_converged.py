@@ -1,7 +1,7 @@
 """The converged 3-D ride (``solver.ride.spatial.converged``, docs/ride-3d.md *Converged mode*).
 
-- Its frozen-state right-hand side at the start is the NumPy equations' (every contact in every
-  state, friction on): 10⁻¹¹ of the largest η̈, as the compiled SLEDYNE ride is held.
+- Its frozen-state right-hand side is the NumPy equations' at every history row of a ride (every
+  contact state, friction, a speed table, aero tables): 10⁻¹¹ of the row's largest η̈.
 - Closed forms with located contact changes, on rigid bodies written here (lateral and vertical
   contacts, a pad's edge): an impact at v0 on a side face, at the centre and at a lever, and on one
   edge of a pad peaks at v0·√(k·m_eff); the converged peak is within its own error estimate of it
@@ -34,10 +34,11 @@ from test_study_spatial import CASE, ENTROPY
 from cli.main import main as cli_main
 from solver.fe.io import load_model
 from solver.rail.profile import RailProfile
+from solver.ride.equations import QuasiSteadyLoads, Velocity
 from solver.ride.integrators.converged import ConvergedOptions
 from solver.ride.kernel import W_STATE
 from solver.ride.spatial import integrator
-from solver.ride.spatial.equations import accelerations, external_load
+from solver.ride.spatial.equations import accelerations, aero_wrench, external_load
 from solver.ride.spatial.ride import contact_tracks, ride, simulate, spatial_arrays
 from solver.ride.spatial.system import (
     LATERAL,
@@ -109,9 +110,12 @@ def rough(realizations=1, seed=3, stations=120) -> RailProfile:
 # ---------------------------------------------------------------- the right-hand side
 
 
-def test_the_frozen_state_evaluation_is_the_numpy_equations():
-    """η̈ at the start (states as r implies) against ``equations.accelerations``, contacts on both
-    faces and in the gap, with friction μ = 0.3 (the deck's basis gives its rows)."""
+def test_the_frozen_state_evaluation_is_the_numpy_equations_along_a_ride():
+    """Every history row's η̈ against ``equations.accelerations`` at its η, η̇, rails and f(t): a
+    random start (contacts on both faces and in the gap), friction μ = 0.3, an accelerating speed
+    table and aero tables with corners inside the ride. Left out: rows at a station (the piece's
+    segment and the next one's are both right there) and the two rows of a located change (r is at
+    the edge: the state is the one before, then after, not what r's rounding says)."""
     laws = [
         SlipperLaw(n, g, 9.6e5, 0.125, 80.0, 4.8e5, 0.125, 40.0, rail=RIGHT_RAIL if n.endswith("1") else LEFT_RAIL,
                    friction=0.3)
@@ -122,17 +126,29 @@ def test_the_frozen_state_evaluation_is_the_numpy_equations():
     prof = _profile(*(0.05 * rng.standard_normal((2, 40))), alignment=0.05 * rng.standard_normal((2, 40)))
     n = system.n_dof
     y0 = np.concatenate([0.2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])
-    _, hist = ride(system, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, integrator=DEFAULT)
+    speed = Velocity(np.array([0.0, 0.01]), np.array([V, 1.1 * V]))
+    aero = QuasiSteadyLoads(np.array([0.0, 0.001, 0.002]), np.array([6e4, 6e4, 0.0]), np.array([5e3, 2e4, 2.5e4]),
+                            np.array([0.0, 3e3, 4e3]), np.full(3, 150.0), 30.0, 25.0, 18.0)  # fmt: skip
+    ens, hist = ride(system, prof, velocity=speed, duration=0.003, aero=aero, initial=y0, history_every=1,
+                     integrator=DEFAULT)  # fmt: skip
     heights, tracks, _ = contact_tracks(system, prof)
-    arrays = spatial_arrays(system, tracks)
-    pos = arrays.contacts[:, 8] / SPACING
+    offsets = spatial_arrays(system, tracks).contacts[:, 8]
+    pos = (hist.X[:, None] + offsets) / SPACING
+    located = np.diff(hist.t, prepend=-1.0) == 0  # a located change's second row …
+    located[:-1] |= located[1:]  # … and its first: both at the edge, in the state before and after it
+    inside = np.all(np.abs(pos - np.round(pos)) > 1e-9, axis=1) & ~located
     i = np.floor(pos).astype(int)
     y_a, y_b = heights[0, tracks, i], heights[0, tracks, i + 1]
-    rail, rate = y_a + (y_b - y_a) * (pos - i), V * (y_b - y_a) / SPACING
-    load = external_load(system, gravity=G)
-    expected, forces = accelerations(system, y0[None, :n], y0[None, n:], rail[None], rate[None], load)
-    assert set(forces.state[0]) == {-1.0, 0.0, 1.0}
-    np.testing.assert_allclose(hist.eta_ddot[0], expected[0], rtol=0, atol=1e-11 * np.abs(expected).max())
+    rail, v = y_a + (y_b - y_a) * (pos - i), np.interp(hist.t, speed.times, speed.values)
+    wrench = aero_wrench(system, aero)
+    load = np.array([external_load(system, gravity=G, downtrack_acceleration=0.1 * V / 0.01, aero=wrench, time=t)
+                     for t in hist.t])  # fmt: skip
+    expected, forces = accelerations(system, hist.eta, hist.eta_dot, rail, v[:, None] * (y_b - y_a) / SPACING, load)
+    assert set(forces.state[0]) == {-1.0, 0.0, 1.0} and ens.integration.levels[-1]["events"] > 0
+    scale = np.abs(expected).max(axis=1, keepdims=True)
+    worst = float(np.max(np.abs(hist.eta_ddot - expected)[inside] / scale[inside]))
+    print(f"{int(inside.sum())} of {len(inside)} rows; worst {worst:.2e}")
+    assert inside.sum() > 100 and worst <= 1e-11  # measured 1.4e-14 over 146 of 243 rows
 
 
 # ---------------------------------------------------------------- closed forms
