@@ -76,11 +76,19 @@ async def writer(request: Request, key: Annotated[str | None, Security(_api_key)
     return caller
 
 
+async def submitter(request: Request, caller: Annotated[keys.Caller, Depends(writer)]) -> keys.Caller:
+    """The caller of a submission (new work for the queue): a writer within its owner's submission
+    rate (``api.fairness.SubmitRate``: 429 with ``Retry-After`` beyond), counted before the body is read."""
+    await run_in_threadpool(request.app.state.submit_rate.check, caller.owner)
+    return caller
+
+
 SettingsDep = Annotated[ApiSettings, Depends(get_settings)]
 ArchiveDep = Annotated[Archive, Depends(get_archive)]
 CeleryDep = Annotated[object, Depends(get_celery)]
 Reader = Annotated[keys.Caller | None, Depends(reader)]
 Writer = Annotated[keys.Caller, Depends(writer)]
+Submitter = Annotated[keys.Caller, Depends(submitter)]
 
 # Database ids are 64-bit signed integers; a larger one names nothing (404 rather than an overflow).
 ResourceId = Annotated[int, Path(ge=0, le=2**63 - 1, description="the resource's id")]

@@ -37,6 +37,11 @@ def _total_rides(content_hash: str, spec: str, spec_format: str, n_cases: int) -
     return n_cases * int(realizations)
 
 
+def total_rides(study: StudyRecord) -> int:
+    """The study's rides: cases × realizations."""
+    return _total_rides(study.content_hash, study.spec, study.spec_format, study.n_cases)
+
+
 def job_status(study: StudyRecord, reduced: bool) -> str:
     if study.status in (StudyStatus.SUCCEEDED, StudyStatus.FAILED) and not reduced:
         return "running"
@@ -60,7 +65,7 @@ def _job(archive: Archive, state: StudyState, celery) -> Job:
     study, counts, done, kinds = state.study, state.counts, state.done, state.kinds
     reduced = TABLES in kinds
     status = job_status(study, reduced)
-    total = _total_rides(study.content_hash, study.spec, study.spec_format, study.n_cases)
+    total = total_rides(study)
     end = study.finished_at if status in ("succeeded", "failed", "canceled") else datetime.now(UTC)
     elapsed = (end - study.started_at).total_seconds() if study.started_at and end else 0.0
     if celery is not None and study.status in (StudyStatus.SUCCEEDED, StudyStatus.FAILED) and not reduced:

@@ -17,6 +17,7 @@ from fastapi.openapi.utils import get_openapi
 from fastapi.routing import APIRoute
 
 from api import origins, problems, tables
+from api.fairness import SubmitRate
 from api.queue import make_client
 from api.routes import environments, health, jobs, models, results, runs, studies
 from api.settings import API_PREFIX, ApiSettings
@@ -56,6 +57,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.archive = archive
     app.state.celery = make_client(settings)
+    app.state.submit_rate = SubmitRate(settings)
     problems.install(app)
     # Only the names the API is served as (DNS rebinding), and only these pages' scripts (CORS).
     origins.install(app, allowed_hosts=settings.allowed_hosts, cors_origins=settings.cors_origins)

@@ -182,6 +182,7 @@ PROBLEM_RESPONSES = {
         (413, "the request body is too large"),
         (415, "unsupported content type"),
         (422, "invalid input (the offending fields are listed)"),
+        (429, "the owner's submission rate or quota is used up (Retry-After: seconds to wait)"),
     )
 }
 

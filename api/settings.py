@@ -26,6 +26,15 @@ and refused beyond these (422 naming the field that drives it, and the limit):
     SLEDYNE_MAX_ROUGHNESS_M       1.0       a profile's vmax / heights, m (likewise; the thesis: 0.1 in)
     SLEDYNE_MAX_LOAD              1e9       |thrust|, |drag|, |lift| in the model's force unit (lbf or N)
 
+Per owner, at submit (``api.fairness``; docs/service.md, "Fairness, rate limits and quotas"):
+
+    SLEDYNE_SUBMIT_RATE           60        submissions (POST /studies, …/rerun) per window and owner,
+                                            counted in Redis across API processes; 429 + Retry-After
+                                            beyond; 0 for no limit
+    SLEDYNE_SUBMIT_RATE_WINDOW_S  60        the rate limit's (fixed) window, seconds
+    SLEDYNE_RIDE_QUOTA            1000000   rides an owner may have queued or running (429 beyond; a
+                                            study larger than all of it, 422); 0 for no quota
+
 Who may reach the API from where (``api.origins``; docs/service.md, "A shared deployment"):
 
     SLEDYNE_ALLOWED_HOSTS         127.0.0.1,localhost,::1   Host header names served (any port); others
@@ -66,6 +75,10 @@ class ApiSettings(QueueSettings):
     max_velocity_m_s: float = Field(10_000.0, gt=0)
     max_roughness_m: float = Field(1.0, gt=0)
     max_load: float = Field(1e9, gt=0)
+    # Per owner: generous defaults that only stop a runaway script (docs/service.md).
+    submit_rate: int = Field(60, ge=0)
+    submit_rate_window_s: float = Field(60.0, gt=0)
+    ride_quota: int = Field(1_000_000, ge=0)
     # Comma-separated in the environment (NoDecode: not JSON).
     allowed_hosts: Annotated[list[str], NoDecode] = Field(default_factory=lambda: list(LOOPBACK_HOSTS))
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=lambda: list(LOOPBACK_ORIGINS))

@@ -5,9 +5,10 @@ A run's inputs (stored verbatim in the archive, and its identity) are two JSON d
 worker on any machine reads the model from the shared archive, not from a path; ``chunk`` — the
 case index, first realization, count and spawn offset; the seed (entropy) is on the run itself.
 
-It needs the archive and the solver and nothing of a queue, which is why it lives here: the Celery
-tasks (``worker.tasks``), the CLI's worker processes (``sledyne study``) and the viewer's
-background runner (``sledyne view --data``) all call the same ``work`` loop.
+It needs the archive and the solver and nothing of a queue, which is why it lives here: the CLI's
+worker processes (``sledyne study``) and the viewer's background runner (``sledyne view --data``)
+call the ``work`` loop (one study's runs), the Celery tasks (``worker.tasks``) the same loop as
+``work_fairly`` (every study's runs, the owners served in turn: ``archive.fairness``).
 
 While the solver computes, a heartbeat thread tells the archive every ``heartbeat_s`` that this
 worker is alive (the ride kernel releases the GIL, so the thread runs beside it). That keeps a long
@@ -16,13 +17,16 @@ chunk from being reaped as stale, and lets a reaper tell a dead worker from a bu
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import socket
 import threading
 import time
 import traceback
+from collections.abc import Iterator
 
+from archive.fairness import Turns
 from archive.inputs import run_inputs
 from archive.materialize import ride_document
 from archive.store import Archive, NotFoundError
@@ -113,10 +117,32 @@ def work(
     """Claim and execute queued runs until none is left (or the ``time.monotonic()`` deadline
     ``until`` has passed); returns how many this worker completed."""
     worker = worker or worker_name()
-    done = 0
+    claim = functools.partial(archive.claim_next, worker, study_id=study_id)
+    return sum(ok for _, ok in _claim_and_execute(archive, claim, worker, threads, heartbeat_s, until))
+
+
+def work_fairly(
+    archive: Archive,
+    turns: Turns,
+    *,
+    worker: str | None = None,
+    threads: int | None = None,
+    heartbeat_s: float = 5.0,
+    until: float | None = None,
+) -> list[int]:
+    """Like ``work``, but claiming from every live study, the owners served in turn
+    (``Archive.claim_fair``, ``archive.fairness``); returns the ids of the runs it executed, succeeded
+    or not (their studies may have finished)."""
+    worker = worker or worker_name()
+    claim = functools.partial(archive.claim_fair, worker, turns)
+    return [run_id for run_id, _ in _claim_and_execute(archive, claim, worker, threads, heartbeat_s, until)]
+
+
+def _claim_and_execute(archive, claim, worker, threads, heartbeat_s, until) -> Iterator[tuple[int, bool]]:
+    """(run id, succeeded) of each run ``claim()`` hands out, executed, until it hands out None or
+    the deadline has passed."""
     while until is None or time.monotonic() < until:
-        run = archive.claim_next(worker, study_id=study_id)
+        run = claim()
         if run is None:
-            break
-        done += execute(archive, run.id, worker, threads=threads, heartbeat_s=heartbeat_s)
-    return done
+            return
+        yield run.id, execute(archive, run.id, worker, threads=threads, heartbeat_s=heartbeat_s)

@@ -8,7 +8,8 @@ that follows from its runs' states.
     cancel_study: queued ──> canceled;  running ──(its next heartbeat)──> canceled
 
 Every state change is one conditional ``UPDATE … WHERE status = …`` inside a write transaction
-(``Archive._write``), so two workers can never both claim a run; ``refresh_studies`` recomputes the
+(``Archive._write``), so two workers can never both claim a run (``claim_fair`` claims like
+``claim_next``, choosing among owners: ``archive.fairness``); ``refresh_studies`` recomputes the
 status of the studies a changed run belongs to with their rows locked. ``RunLifecycle`` is a part
 of :class:`archive.store.Archive` (docs/design.md §10).
 """
@@ -28,9 +29,10 @@ from sqlalchemy.orm import Session, aliased
 from archive.arrays import MEDIA_TYPE as HDF5_MEDIA_TYPE
 from archive.arrays import pause_point
 from archive.errors import NotFoundError, RunConflictError
+from archive.fairness import Turns, fair_order, live_studies_of, queue_heads, running_by_owner, studies_of_runs
 from archive.identity import canonical_json, json_safe
 from archive.provenance import machine, software_versions
-from archive.records import RunRecord, RunStatus, StudyStatus
+from archive.records import RunRecord, RunStatus, StudyRecord, StudyStatus
 from archive.rows import run_record
 from archive.tables import Artifact, Run, Study, StudyRunLink
 
@@ -69,6 +71,34 @@ class RunLifecycle:
                     return None
                 if self._claim(s, run_id, worker):
                     return run_record(s.get(Run, run_id))
+
+    def claim_fair(self, worker: str, turns: Turns) -> RunRecord | None:
+        """Take the next queued run of any live study, the owners served in turn (``archive.fairness``:
+        fewest running, then least recently served by ``turns``, then oldest); None when nothing is
+        queued. The heads are read without the write lock (a claim is conditional: a head another
+        worker took meanwhile is skipped), so choosing costs the other writers nothing."""
+        while True:
+            with self._read() as s:
+                heads, running = queue_heads(s), running_by_owner(s)
+            if not heads:
+                return None
+            for owner in fair_order(heads, running, turns.served):
+                with self._write() as s:
+                    head = select(Run.id).where(Run.id == heads[owner], Run.status == RunStatus.QUEUED.value)
+                    if s.scalar(locked(head, s, skip_locked=True)) is not None and self._claim(s, heads[owner], worker):
+                        turns.serve(owner)
+                        return run_record(s.get(Run, heads[owner]))
+            # every head was taken by other workers since it was read: look again
+
+    def run_studies(self, run_ids: Sequence[int]) -> list[int]:
+        """The ids of the studies these runs belong to."""
+        with self._read() as s:
+            return studies_of_runs(s, run_ids)
+
+    def live_studies_of(self, owner: str | None) -> list[StudyRecord]:
+        """The owner's queued and running studies, oldest first."""
+        with self._read() as s:
+            return live_studies_of(s, owner)
 
     def _claim(self, s: Session, run_id: int, worker: str) -> bool:
         now = self.clock()

@@ -1,17 +1,21 @@
 """The Celery tasks, how studies are dispatched to them, and how lost work is recovered.
 
 The database is the queue of record; Celery messages only wake workers up. A study is dispatched as
-a few ``sledyne.work_on_study`` messages (up to ``study_parallelism``), each of which claims the
-study's queued runs one by one from the archive (``claim_next``: a conditional update, so no run is
-ever worked twice at once) and executes them with the same task body the CLI runs
-(``archive.execute``). One message therefore carries as many chunks as it can do within its time
-budget, so the queue's per-message cost is paid once per budget, not once per chunk (a thesis ride
-takes tens of milliseconds, about what one message round trip and its bookkeeping cost). When a
-budget runs out with work left, the task publishes its successor and returns, which keeps every task
-far below the broker's visibility timeout and lets other studies' messages in between.
+a few ``sledyne.work_on_study`` messages (up to ``study_parallelism``), each of which claims queued
+runs one by one from the archive (``claim_fair``: a conditional update, so no run is ever worked
+twice at once) and executes them with the same task body the CLI runs (``archive.execute``). A
+message claims from every live study, not only its own: at each claim the owners with queued work
+are served in turn (``archive.fairness``), so a second owner's study starts at the next claim of any
+busy worker, within one chunk's time, instead of behind every message of the first owner's study.
+One message carries as many chunks as it can do within its time budget, so the queue's per-message
+cost is paid once per budget, not once per chunk (a thesis ride takes tens of milliseconds, about
+what one message round trip and its bookkeeping cost). When a budget runs out while its own study
+still has queued runs, the task publishes its successor and returns, which keeps every task far
+below the broker's visibility timeout; a study with queued runs therefore always has a message of
+its own waiting or running (or the recovery pass gives it one).
 
-The task that sees its study finish publishes ``sledyne.reduce_study`` (per-realization Parquet,
-statistics, the printed tables). Task ids are uuid5 of the study's content hash and id and the message's
+The task that sees a study finish — its own or one whose runs it computed — publishes
+``sledyne.reduce_study`` (per-realization Parquet, statistics, the printed tables). Task ids are uuid5 of the study's content hash and id and the message's
 place (slot and generation, or the reduce step), so a message published twice is recognisably the
 same task, and executing it twice does no harm: claiming is conditional, results are
 content-addressed, a succeeded run is never overwritten. Task names, ids and publishing are
@@ -37,7 +41,8 @@ from dataclasses import dataclass
 
 from celery import signals
 
-from archive.execute import work, worker_name
+from archive.execute import work_fairly, worker_name
+from archive.fairness import Turns
 from archive.queue import (
     FINISHED,
     LIVE,
@@ -74,21 +79,30 @@ def process_archive(settings: QueueSettings) -> Archive:
     return archive
 
 
+_TURNS: dict[int, Turns] = {}
+
+
+def process_turns() -> Turns:
+    """Which owners this process served last (``archive.fairness``): one record per process."""
+    return _TURNS.setdefault(os.getpid(), Turns())
+
+
 @app.task(name=WORK_ON_STUDY, bind=True)
 def work_on_study(self, study_id: int, slot: int = 0, generation: int = 0) -> int:
-    """Claim and execute the study's queued runs for up to ``task_budget_s``; returns runs completed."""
+    """Claim and execute queued runs for up to ``task_budget_s`` — the study's and every other live
+    study's, the owners served in turn (``archive.fairness``); returns runs executed."""
     settings = settings_of(self.app)
     archive = process_archive(settings)
     try:
         study = archive.get_study(study_id)
     except NotFoundError:
         return 0
-    done = 0
+    executed: list[int] = []
     if study.status in LIVE:
         deadline = time.monotonic() + settings.task_budget_s
-        done = work(
+        executed = work_fairly(
             archive,
-            study_id=study_id,
+            process_turns(),
             worker=worker_name(),
             threads=settings.solver_threads,
             heartbeat_s=settings.heartbeat_s,
@@ -102,10 +116,20 @@ def work_on_study(self, study_id: int, slot: int = 0, generation: int = 0) -> in
                 (study_id, slot, generation + 1),
                 study_task_id(study, "continue", slot, generation + 1),
             )
-        study = archive.get_study(study_id)
-    if study.status in FINISHED:
-        publish_reduce(self.app, study)
-    return done
+    reduce_finished(self.app, archive, {study_id, *archive.run_studies(executed)})
+    return len(executed)
+
+
+def reduce_finished(celery, archive: Archive, study_ids: set[int]) -> None:
+    """Publish the reduce step of each of these studies that has finished (a work message computes
+    other studies' runs too, and whoever sees a study finish publishes its reduce step)."""
+    for study_id in sorted(study_ids):
+        try:
+            study = archive.get_study(study_id)
+        except NotFoundError:  # deleted meanwhile
+            continue
+        if study.status in FINISHED:
+            publish_reduce(celery, study)
 
 
 @app.task(name=REDUCE_STUDY, bind=True)

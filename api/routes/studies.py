@@ -28,9 +28,10 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
 from api import idempotency
-from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Writer
+from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Submitter, Writer
 from api.documents import _check_finite as check_finite
 from api.documents import decode, document_format, parse_document, read_body
+from api.fairness import check_ride_quota, pending_rides
 from api.jobs import job_of, job_status, run_error
 from api.keys import Caller
 from api.pagination import Cursor, Limit, fetch, link_next
@@ -103,13 +104,13 @@ def _accepted(response: Response, study: StudyRecord) -> None:
     "",
     status_code=202,
     response_model=Job,
-    responses={**_ACCEPTED, **responses(401, 403, 413, 415, 422)},
+    responses={**_ACCEPTED, **responses(401, 403, 413, 415, 422, 429)},
     openapi_extra={"requestBody": _SUBMIT_BODY},
 )
 async def submit_study(
     request: Request,
     response: Response,
-    caller: Writer,
+    caller: Submitter,
     archive: ArchiveDep,
     celery: CeleryDep,
     settings: SettingsDep,
@@ -117,7 +118,8 @@ async def submit_study(
 ) -> Job:
     """Submit a study: answered at once with 202 and the job, which the workers then work off. Your
     own earlier study of the same spec is the answer (``Idempotent-Replayed``), run again if it was
-    canceled or failed."""
+    canceled or failed. 429 (with ``Retry-After``) beyond your submission rate or your quota of
+    queued and running rides."""
     body = await read_body(request, settings.max_spec_bytes, "a study spec")
     document = _parse_spec(decode(body), document_format(request, None))
     if not isinstance(document, dict):
@@ -179,8 +181,9 @@ def _submit(
             return prior, True  # a retried request: its study as it is, not run again
     existing = archive.owned_study(digest, owner)
     if existing is not None:
-        study, replayed = _submitted_again(archive, celery, existing)
+        study, replayed = _submitted_again(archive, celery, settings, existing, owner)
     else:
+        check_ride_quota(archive, settings, owner, len(cases) * spec.realizations)
         study, replayed = _submit_new(archive, celery, settings, spec, text, owner), False
     if key is not None:
         study = archive.get_study(idempotency.remember(archive, owner, key, digest, study.id))
@@ -207,16 +210,20 @@ def _submit_new(archive: Archive, celery, settings, spec: StudySpec, text: str, 
     return study
 
 
-def _submitted_again(archive: Archive, celery, study: StudyRecord) -> tuple[StudyRecord, bool]:
+def _submitted_again(archive: Archive, celery, settings, study: StudyRecord, owner: str) -> tuple[StudyRecord, bool]:
     """The owner's study of a spec submitted again, and whether it is answered as it was (replayed)
     or was run again (it had been canceled or had failed)."""
-    rerun = _rerun(archive, celery, study.id) if study.status in RERUNNABLE else None
+    rerun = _rerun(archive, celery, settings, study, owner) if study.status in RERUNNABLE else None
     return (rerun, False) if rerun is not None else (archive.get_study(study.id), True)
 
 
-def _rerun(archive: Archive, celery, study_id: int) -> StudyRecord | None:
+def _rerun(archive: Archive, celery, settings, study: StudyRecord, owner: str) -> StudyRecord | None:
     """Queue the study's canceled and failed runs again and publish its work; None when it was not
-    canceled or failed (any more: another request re-ran it first)."""
+    canceled or failed (any more: another request re-ran it first). Its rides not yet ridden count
+    against the ``owner``'s quota."""
+    study_id = study.id
+    if study.status in RERUNNABLE:
+        check_ride_quota(archive, settings, owner, pending_rides(archive, study))
     if not archive.rerun_study(study_id):
         return None
     study = archive.get_study(study_id)
@@ -278,17 +285,22 @@ def get_study(_: Reader, archive: ArchiveDep, study_id: ResourceId) -> Study:
     "/{study_id}/rerun",
     status_code=202,
     response_model=Job,
-    responses={**_ACCEPTED, **responses(401, 403, 404, 409, 422)},
+    responses={**_ACCEPTED, **responses(401, 403, 404, 409, 422, 429)},
 )
 def rerun_study(
-    response: Response, caller: Writer, archive: ArchiveDep, celery: CeleryDep, study_id: ResourceId
+    response: Response,
+    caller: Submitter,
+    archive: ArchiveDep,
+    celery: CeleryDep,
+    settings: SettingsDep,
+    study_id: ResourceId,
 ) -> Job:
     """Run a canceled or failed study again, under the same id and job: its canceled and failed runs
     are queued again, its succeeded runs kept. 409 while it is queued or running, and once it has
-    succeeded (results are immutable)."""
+    succeeded (results are immutable); 429 beyond your submission rate or ride quota."""
     study = get_record(archive, study_id)
     check_owner(study, caller, "re-run")
-    rerun = _rerun(archive, celery, study_id)
+    rerun = _rerun(archive, celery, settings, study, caller.owner)
     if rerun is None:
         raise _nothing_to_rerun(archive, archive.get_study(study_id))
     _accepted(response, rerun)
