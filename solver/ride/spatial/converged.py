@@ -20,8 +20,8 @@ law (δ̄ = r either way) and is not located.
 
 The right-hand side is ``kernel.evaluate``'s — the Schur complement of the identity modal block,
 ü_b = S⁻¹(f_b − K_bb u_b + Σ_c B_cᵀF_c − M_bq g), g = f_q − Λq − Dq̇, q̈ = g − M_qb ü_b, with the
-reduced system's matrices as ``ride.spatial_arrays`` gives them (and friction rows where they are
-the sixth, −μ_c|F_c| X_s) — with the contact states given instead of decided from r.
+reduced system's matrices as ``ride.spatial_arrays`` gives them (friction −μ_c|F_c| X_s by its
+rows, in the kernel's order) — with the contact states given instead of decided from r.
 
 Refinement: every realization is ridden with h = h₀, h₀/2, h₀/4 … (h₀ = SLEDYNE's
 Δ/(steps_per_station·v_max)) until, from one level to the next, each slipper's peak vertical,
@@ -99,9 +99,7 @@ def _acceleration(tab: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def model_arrays(arrays, loads, velocity, wrench, inv_spacing: float, bound: float) -> Model:
     """The compiled ride's ``Model`` from ``ride.SpatialArrays``, the load vectors and the time tables."""
-    mats = arrays.mats
-    n = loads[0].shape[0]
-    friction = mats[5] if len(mats) > 5 else np.zeros((0, n))
+    mats = arrays.mats  # (S⁻¹, M_bq, K_bb, Λ, D, friction rows)
     if wrench is not None:
         q = wrench.loads
         table = q.table()
@@ -109,7 +107,7 @@ def model_arrays(arrays, loads, velocity, wrench, inv_spacing: float, bound: flo
     else:
         table, consts = np.zeros((1, 5)), np.zeros(5)
     c = np.ascontiguousarray
-    return Model(c(arrays.contacts), c(arrays.slipper_of), c(arrays.lateral), *(c(a) for a in mats[:5]), c(friction),
+    return Model(c(arrays.contacts), c(arrays.slipper_of), c(arrays.lateral), *(c(a) for a in mats),
                  *(c(a) for a in loads), c(velocity.table()), c(table), c(consts), float(inv_spacing),
                  float(bound))  # fmt: skip
 
@@ -129,13 +127,16 @@ class ConvergedReport:
 
     @property
     def error_estimate(self) -> float | None:
-        """The largest realization's estimate (None where one was ridden at one level only)."""
-        est = [r["error_estimate"] for r in self.realizations]
+        """The largest estimate of the realizations that did not diverge (None where one of them was
+        ridden at one level only, or all diverged)."""
+        est = [r["error_estimate"] for r in self.realizations if not r["diverged"]]
         return None if not est or any(e is None for e in est) else max(est)
 
     @property
     def converged(self) -> bool:
-        return bool(self.realizations) and all(r["converged"] for r in self.realizations)
+        """Every realization that did not diverge converged (and one did not)."""
+        ok = [r["converged"] for r in self.realizations if not r["diverged"]]
+        return bool(ok) and all(ok)
 
     @property
     def levels(self) -> list[dict]:
