@@ -17,7 +17,7 @@ import hashlib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-COMPILED_PACKAGES = ("rail", "ride", "ride/integrators")  # the folders with @njit(cache=True) code
+COMPILED_PACKAGES = ("rail", "ride", "ride/integrators", "ride/spatial")  # the folders with @njit(cache=True) code
 MARKER = "numba-sources.sha256"
 
 
