@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydantic import ValidationError
+from spatial_support import rails_at_start
 from test_ride_spatial_planar import MASSES, STATIONS, complete, frame, one_spec
 from test_ride_spatial_ride import DECK, GRIDS, SPACING, V, _profile
 
@@ -253,13 +254,7 @@ def test_the_compiled_evaluation_with_aero_is_the_numpy_equations(deck):
     aero = loads(times=[0.0, 1e-3], thrust=[4e4, 5e4], drag=[1e4, 2e4], lift=[3e4, 1e4], station=[150.0, 120.0],
                  h_T=40.0, h_D=25.0, h_cg=18.0)  # fmt: skip
     _, hist = ride(deck, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, gravity=True, aero=aero)
-    heights, tracks, _ = contact_tracks(deck, prof)
-    arrays = spatial_arrays(deck, tracks)
-    pos = arrays.contacts[:, 8] / SPACING
-    i = np.floor(pos).astype(int)
-    y_a, y_b = heights[0, tracks, i], heights[0, tracks, i + 1]
-    rail = y_a + (y_b - y_a) * (pos - i)
-    rate = V * (y_b - y_a) / SPACING
+    rail, rate = rails_at_start(deck, prof, V)
     state = (y0[None, :n], y0[None, n:], rail[None], rate[None])
     load = external_load(deck, gravity=G, aero=aero_wrench(deck, aero), time=0.0)
     expected, forces = accelerations(deck, *state, load)

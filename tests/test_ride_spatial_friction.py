@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from spatial_support import rails_at_start
 
 from solver.fe.assembly import assemble
 from solver.fe.craig_bampton import mass_centre
@@ -26,7 +27,7 @@ from solver.fe.io import load_model
 from solver.rail.profile import RailProfile
 from solver.ride.kernel import W_TOTAL
 from solver.ride.spatial.equations import accelerations, external_load
-from solver.ride.spatial.ride import contact_tracks, ride, simulate, spatial_arrays
+from solver.ride.spatial.ride import ride, simulate
 from solver.ride.spatial.system import LEFT_RAIL, RIGHT_RAIL, VERTICAL, SlipperLaw, build_spatial_system
 
 DECK = Path(__file__).resolve().parents[1] / "examples" / "mx_forebody_a.bdf"
@@ -88,13 +89,7 @@ def test_the_compiled_evaluation_with_friction_is_the_numpy_equations(system):
     n = system.n_dof
     y0 = np.concatenate([0.2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])  # contacts in all states
     _, hist = ride(system, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, gravity=True)
-    heights, tracks, _ = contact_tracks(system, prof)
-    arrays = spatial_arrays(system, tracks)
-    pos = arrays.contacts[:, 8] / SPACING
-    i = np.floor(pos).astype(int)
-    y_a, y_b = heights[0, tracks, i], heights[0, tracks, i + 1]
-    rail = y_a + (y_b - y_a) * (pos - i)
-    rate = V * (y_b - y_a) / SPACING
+    rail, rate = rails_at_start(system, prof, V)
     load = external_load(system, gravity=G)
     expected, forces = accelerations(system, y0[None, :n], y0[None, n:], rail[None], rate[None], load)
     assert set(forces.state[0]) >= {-1.0, 1.0}
