@@ -83,12 +83,19 @@ class RunLifecycle:
             if not heads:
                 return None
             for owner in fair_order(heads, running, turns.served):
-                with self._write() as s:
-                    head = select(Run.id).where(Run.id == heads[owner], Run.status == RunStatus.QUEUED.value)
-                    if s.scalar(locked(head, s, skip_locked=True)) is not None and self._claim(s, heads[owner], worker):
-                        turns.serve(owner)
-                        return run_record(s.get(Run, heads[owner]))
+                run = self._claim_head(heads[owner], worker)
+                if run is not None:
+                    turns.serve(owner)
+                    return run
             # every head was taken by other workers since it was read: look again
+
+    def _claim_head(self, run_id: int, worker: str) -> RunRecord | None:
+        """Claim this run if it is still queued and no other worker is claiming it right now."""
+        with self._write() as s:
+            head = select(Run.id).where(Run.id == run_id, Run.status == RunStatus.QUEUED.value)
+            if s.scalar(locked(head, s, skip_locked=True)) is None or not self._claim(s, run_id, worker):
+                return None
+            return run_record(s.get(Run, run_id))
 
     def run_studies(self, run_ids: Sequence[int]) -> list[int]:
         """The ids of the studies these runs belong to."""

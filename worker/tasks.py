@@ -15,10 +15,10 @@ below the broker's visibility timeout; a study with queued runs therefore always
 its own waiting or running (or the recovery pass gives it one).
 
 The task that sees a study finish — its own or one whose runs it computed — publishes
-``sledyne.reduce_study`` (per-realization Parquet, statistics, the printed tables). Task ids are uuid5 of the study's content hash and id and the message's
-place (slot and generation, or the reduce step), so a message published twice is recognisably the
-same task, and executing it twice does no harm: claiming is conditional, results are
-content-addressed, a succeeded run is never overwritten. Task names, ids and publishing are
+``sledyne.reduce_study`` (per-realization Parquet, statistics, the printed tables). Task ids are
+uuid5 of the study's content hash and id and the message's place (slot and generation, or the reduce
+step), so a message published twice is recognisably the same task, and executing it twice does no
+harm: claiming is conditional, results are content-addressed, a succeeded run is never overwritten. Task names, ids and publishing are
 ``archive.queue``'s, shared with the API that submits.
 
 Recovery (``recover``, run every ``recovery_interval_s`` by one worker of the cluster at a time):
