@@ -20,7 +20,9 @@ track per slipper, straight sideways), 10 steps a station: 48,030 steps. Prints,
 
 ``--breakdown``: instead, CPU time a lane-step of one thread riding ``--lanes`` (default 16) lanes from
 rest in the ``fast`` kernel, against the same loop compiled without the observer, without the step
-(only the shared values ``_at``), and the ``unfused`` kernel: where the time goes.
+(only the shared values ``_at``), and the ``unfused`` kernel: where the time goes. It times the
+one-batch loop (``_ride_batch``); ensembles without histories ride their batches a vector group at a
+time (``_ride_groups``), which has no such variants.
 
 ``--json``: the last line is one JSON object with ``rides_per_s`` (the default kernel) and per kernel.
 """
@@ -90,17 +92,22 @@ def breakdown(system, spec, reach, lanes: int, repeat: int) -> None:
     from solver.ride.spatial import codegen
     from solver.ride.spatial import ride as driver
 
-    at, rk4, loop = integrator._loop_sources()
+    shared, at, rk4, loop, groups = integrator._loop_sources()
     assert OBSERVE_CALL in loop and PECE_CALL in loop, "the integrator's loop changed: update the breakdown"
+
+    def sources(body):
+        return (shared, at, rk4, body, groups)
+
     variants = {
-        "unfused": ("unfused", (integrator._pece_source(), at, rk4, loop)),
-        "fast": ("fast", (at, rk4, loop)),
-        "fast, no observer": ("fast", (at, rk4, loop.replace(OBSERVE_CALL, ""))),
-        "only _at": ("fast", (at, rk4, loop.replace(OBSERVE_CALL, "").replace(PECE_CALL, "            pass\n"))),
+        "unfused": ("unfused", (integrator._pece_source(), *sources(loop))),
+        "fast": ("fast", sources(loop)),
+        "fast, no observer": ("fast", sources(loop.replace(OBSERVE_CALL, ""))),
+        "only _at": ("fast", sources(loop.replace(OBSERVE_CALL, "").replace(PECE_CALL, "            pass\n"))),
     }
     profile = rails(spec, reach, lanes)
     kw = dict(velocity=V, duration=DURATION, initial="rest", threads=1, lanes=lanes)
-    real = driver.ride_batch
+    real, width = driver.ride_batch, driver.WIDTH
+    driver.WIDTH = lanes  # the one-batch loop (_ride_batch), whose calls the variants remove
     try:
         for name, (kind, source) in variants.items():
 
@@ -117,7 +124,7 @@ def breakdown(system, spec, reach, lanes: int, repeat: int) -> None:
             ns = 1e9 * min(cpu) / (lanes * steps)
             print(f"  {name:18s} {ns:6.0f} ns a lane-step (CPU time, one thread, {lanes} lanes)")
     finally:
-        driver.ride_batch = real
+        driver.ride_batch, driver.WIDTH = real, width
 
 
 def best_of(fn, repeat: int) -> float:

@@ -29,6 +29,7 @@ from solver.fe.io import load_model
 from solver.rail.profile import RailProfile
 from solver.ride.spatial import codegen
 from solver.ride.spatial.equations import contact_forces, external_load, static_state
+from solver.ride.spatial.lanes_ir import WIDTH
 from solver.ride.spatial.ride import contact_tracks, simulate, spatial_arrays
 from solver.ride.spatial.system import LEFT_RAIL, RIGHT_RAIL, SlipperLaw, build_spatial_system
 
@@ -110,6 +111,24 @@ def test_a_lane_in_a_batch_has_the_bits_it_has_alone(system, profile, monkeypatc
             np.testing.assert_array_equal(a[r : r + 1], b)
         for a, b in zip(batch[5 + 4 * r : 9 + 4 * r], alone[5:], strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("bound", [None, 0.05])  # with 0.05 some lanes diverge mid-ride, some do not
+def test_a_batch_ridden_a_vector_group_at_a_time_has_the_one_batch_bits(system, bound):
+    """Without histories a batch of several vector groups rides them a chunk of steps each in turn
+    (``integrator._ride_groups``); every lane must have the bits of one vector group ridden as a batch."""
+    rng = np.random.default_rng(8)
+    heights = np.cumsum(0.02 * rng.standard_normal((2 * WIDTH + 3, 4, 80)), axis=2)  # 3 groups, the last padded
+    prof = RailProfile("measured", SPACING, heights, ("right", "left", "right.alignment", "left.alignment"))
+    kw = dict(velocity=V, duration=0.02, threads=2, divergence_bound=bound)
+    grouped, _ = simulate(system, prof, lanes=4 * WIDTH, **kw)
+    alone, _ = simulate(system, prof, lanes=WIDTH, **kw)  # one group a batch: the one-batch loop
+    if bound is not None:
+        assert 0 < grouped.status.sum() < len(grouped.status)
+    for a, b in ((grouped.peak, alone.peak), (grouped.peak_acc, alone.peak_acc), (grouped.impacts, alone.impacts),
+                 (grouped.contact_fraction, alone.contact_fraction), (grouped.status, alone.status)):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
+    assert grouped.divergence == alone.divergence
 
 
 def test_the_plan_finds_the_mirror_and_only_where_it_is(system, profile):

@@ -36,6 +36,7 @@ _inline = njit(cache=True, nogil=True, _nrt=False, inline="always")
 KERNELS = ("fast", "exact", "generic", "unfused")
 KERNEL = os.environ.get("SLEDYNE_RIDE3D_KERNEL", "fast")  # which ``ride_batch`` runs (module docstring)
 
+CHUNK_STEPS = 32  # steps one batch rides before the next takes over (``_ride_groups``)
 S_X, S_V, S_A = range(3)  # schedule columns: X̄, v, a at t0 + i·h/2; then one per aero vector (L, M_y)
 
 
@@ -69,21 +70,28 @@ class Work(NamedTuple):
         )  # fmt: skip
 
 
-@_inline  # a call would pass every array of ``work`` field by field, twice a step
-def _at(i, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag):
-    """Shared values at half step i: segments, fractions, the rails, f(t) = load_g − a·load_a + Σ_k s_k·load_aero[k]
-    (the aero loads L·G_z + M_y·G_θ, s_k = ``sched[i, S_A + 1 + k]``); returns v."""
-    contact_segments(sched[i, S_X], contacts, inv_spacing, prof.shape[1], work.segment, work.fraction)
-    fill_moved_rails(prof, contacts, work.segment, inv_spacing, work.last, work.rails, tag)
+@_inline
+def shared_values(i, sched, load_g, load_a, load_aero, n_stations, contacts, inv_spacing, segment, fraction, load):
+    """What every lane shares at half step i: each contact's segment and fraction, and f(t) = load_g −
+    a·load_a + Σ_k s_k·load_aero[k] (the aero loads L·G_z + M_y·G_θ, s_k = ``sched[i, S_A + 1 + k]``)."""
+    contact_segments(sched[i, S_X], contacts, inv_spacing, n_stations, segment, fraction)
     a = sched[i, S_A]
-    for j in range(work.load.shape[0]):
-        work.load[j] = load_g[j] - a * load_a[j]
+    for j in range(load.shape[0]):
+        load[j] = load_g[j] - a * load_a[j]
     # without aero load_aero has no rows: f(t) is the two terms above, bit for bit (no + 0.0). The
     # columns are found from S_A: the generated kernels paste this source with S_X, S_V, S_A only
     for k in range(load_aero.shape[0]):
         s = sched[i, S_A + 1 + k]
-        for j in range(work.load.shape[0]):
-            work.load[j] += s * load_aero[k, j]
+        for j in range(load.shape[0]):
+            load[j] += s * load_aero[k, j]
+
+
+@_inline  # a call would pass every array of ``work`` field by field, twice a step
+def _at(i, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag):
+    """``shared_values`` at half step i into ``work``, and the rails of the contacts that moved on; returns v."""
+    shared_values(i, sched, load_g, load_a, load_aero, prof.shape[1], contacts, inv_spacing, work.segment,
+                  work.fraction, work.load)  # fmt: skip
+    fill_moved_rails(prof, contacts, work.segment, inv_spacing, work.last, work.rails, tag)
     return sched[i, S_V]
 
 
@@ -151,15 +159,70 @@ def _ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, cont
     return n_steps
 
 
+@_jit
+def _ride_groups(ys, profs, tag, t0, h, n_steps, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
+                 inv_spacing, bound, works, obss, peaks, peak_accs, statuses, divs, samples, load_aero, table):  # fmt: skip
+    """``_ride_batch`` without histories for the batches ``ys[g]`` (one vector group of lanes each),
+    ``CHUNK_STEPS`` steps of one batch before the next: a batch's rows stay in L1 for the chunk, and
+    what all lanes share at a step (``shared_values``) is worked out once a chunk for all of them
+    into ``table`` = (segments (CHUNK_STEPS, C) int, fractions (CHUNK_STEPS, C), loads (CHUNK_STEPS, n)).
+    Every lane does the operations it does in ``_ride_batch``, so it has the same bits."""
+    VL = len(tag)
+    G = len(ys)
+    segments, fractions, loads = table
+    left = 0
+    for g in range(G):  # steps 0 … 3 (the first evaluation and the RK4 start) as _ride_batch takes them
+        work = works[g]
+        _ride_batch(ys[g], profs[g], tag, t0, h, min(n_steps, 3), 0, sched, load_g, load_a, contacts, slipper_of,
+                    lateral, mats, inv_spacing, bound, work, obss[g], peaks[g], peak_accs[g], statuses[g], divs[g],
+                    samples, load_aero)  # fmt: skip
+        left += VL - statuses[g].sum()
+    c = h / 24.0
+    for first in range(4, n_steps + 1, segments.shape[0]):
+        if left == 0:
+            return
+        last = min(first + segments.shape[0], n_steps + 1)
+        for step in range(first, last):
+            r = step - first
+            shared_values(2 * step, sched, load_g, load_a, load_aero, profs[0].shape[1], contacts, inv_spacing,
+                          segments[r], fractions[r], loads[r])  # fmt: skip
+        for g in range(G):
+            work, y, status = works[g], ys[g], statuses[g]
+            diverged = status.sum()
+            if diverged == VL:
+                continue
+            fh, ws = work.f, work.ws
+            for step in range(first, last):
+                r = step - first
+                fn, fnew = fh[(step - 1) % 4], fh[step % 4]  # fnew is f_{n−3}'s slot
+                fill_moved_rails(profs[g], contacts, segments[r], inv_spacing, work.last, work.rails, tag)
+                pece(y, work.yp, work.fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fnew, work.rails, ws, work.acc,
+                     tag, sched[2 * step, S_V], c, fractions[r], loads[r], contacts, mats)  # fmt: skip
+                fresh = observe(t0 + step * h, h, y, fnew, ws, tag, contacts, slipper_of, lateral, bound, obss[g],
+                                work.per_slipper, peaks[g], peak_accs[g], status, divs[g])  # fmt: skip
+                diverged += fresh
+                left -= fresh
+                if diverged == VL:
+                    break
+
+
 @functools.cache
 def _loop_sources() -> tuple[str, ...]:
     """This loop's source, which ``codegen`` compiles again around a generated evaluation."""
-    return tuple(inspect.getsource(fn.py_func) for fn in (_at, _rk4_start, _ride_batch))
+    return tuple(inspect.getsource(fn.py_func) for fn in (shared_values, _at, _rk4_start, _ride_batch, _ride_groups))
 
 
 @functools.cache
 def _pece_source() -> str:
     return inspect.getsource(pece.py_func)
+
+
+def _module(contacts, slipper_of, lateral, mats, kernel: str):
+    """The generated module of ``kernel`` (not ``generic``) for this sled."""
+    if kernel not in KERNELS:
+        raise ValueError(f"unknown 3-D ride kernel {kernel!r} (one of {', '.join(KERNELS)})")
+    loop = _loop_sources() if kernel != "unfused" else (_pece_source(), *_loop_sources())
+    return codegen.load(contacts, slipper_of, lateral, mats, kernel, loop)
 
 
 def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
@@ -172,12 +235,19 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, conta
     kernel = kernel or KERNEL
     if load_aero is None:
         load_aero = np.zeros((0, load_g.shape[0]))
-    if kernel == "generic":
-        run = _ride_batch
-    elif kernel in KERNELS:
-        loop = _loop_sources() if kernel != "unfused" else (_pece_source(), *_loop_sources())
-        run = codegen.load(contacts, slipper_of, lateral, mats, kernel, loop)._ride_batch
-    else:
-        raise ValueError(f"unknown 3-D ride kernel {kernel!r} (one of {', '.join(KERNELS)})")
+    run = _ride_batch if kernel == "generic" else _module(contacts, slipper_of, lateral, mats, kernel)._ride_batch
     return run(y, prof, tag, t0, h, n_steps, every, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
                inv_spacing, bound, work, obs, peak, peak_acc, status, div, samples, load_aero)  # fmt: skip
+
+
+def ride_groups(ys, profs, tag, t0, h, n_steps, sched, load_g, load_a, contacts, slipper_of, lateral, mats,
+                inv_spacing, bound, works, obss, peaks, peak_accs, statuses, divs, samples, load_aero,
+                kernel=None):  # fmt: skip
+    """``_ride_groups`` (tuples of batches of one vector group each) with ``ride_batch``'s choice of
+    ``kernel``; the shared table is made here."""
+    kernel = kernel or KERNEL
+    n, C = load_g.shape[0], contacts.shape[0]
+    table = (np.zeros((CHUNK_STEPS, C), dtype=np.int64), np.zeros((CHUNK_STEPS, C)), np.zeros((CHUNK_STEPS, n)))
+    run = _ride_groups if kernel == "generic" else _module(contacts, slipper_of, lateral, mats, kernel)._ride_groups
+    run(ys, profs, tag, t0, h, n_steps, sched, load_g, load_a, contacts, slipper_of, lateral, mats, inv_spacing,
+        bound, works, obss, peaks, peak_accs, statuses, divs, samples, load_aero, table)  # fmt: skip

@@ -27,7 +27,7 @@ from solver.ride.problem import initial_state
 from solver.ride.records import Samples
 from solver.ride.spatial.converged import ride_converged
 from solver.ride.spatial.equations import AERO_NOTE, AeroWrench, aero_wrench, external_load, static_state
-from solver.ride.spatial.integrator import S_A, Work, ride_batch
+from solver.ride.spatial.integrator import S_A, Work, ride_batch, ride_groups
 from solver.ride.spatial.kernel import (
     CONTACT_COLUMNS,
     DIV_NONFINITE,
@@ -252,10 +252,11 @@ def simulate(
     starts = range(0, heights.shape[0], VL)
     workers = max(1, min(threads, len(starts)))
     if workers == 1:
-        parts = [run(a) for a in starts]
+        batches = [run(a) for a in starts]
     else:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            parts = list(pool.map(run, starts))
+            batches = list(pool.map(run, starts))
+    parts = [part for batch in batches for part in batch]
     return _assemble(system, parts, heights.shape[0], duration, h, n_steps, every, notes, bound)
 
 
@@ -314,31 +315,59 @@ def _initial(system, heights, arrays, sched, load, spacing, initial) -> np.ndarr
 
 
 def _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL):
+    """``run(a)``: the batch of VL lanes from realization a, as a list of (realizations, outputs)
+    parts. Without histories a batch of several vector groups rides as that many one-group batches
+    (``integrator.ride_groups``: the same bits, faster); spare lanes ride realization a again."""
     load_g, load_a, load_aero = loads
     n, C, S = system.n_dof, len(system.contacts), len(system.slippers)
     R = heights.shape[0]
     n_samples = n_steps // every + 1 if every > 0 else 0
     inv_spacing = 1.0 / profile.spacing
+    common = (
+        sched,
+        load_g,
+        load_a,
+        arrays.contacts,
+        arrays.slipper_of,
+        arrays.lateral,
+        arrays.mats,
+        inv_spacing,
+        bound,
+    )
+
+    def lanes(index, a):
+        real = np.where(index < R, index, a)
+        prof = np.ascontiguousarray(np.moveaxis(heights[real], 0, -1))  # (tracks, stations, lanes)
+        y = private_zeros(2 * n * len(index))
+        y[:] = y0[real].T.reshape(-1)
+        L = len(index)
+        out = dict(
+            obs=private_zeros(3 * C * L), peak=private_zeros((S, 3, 3, L)), peak_acc=private_zeros((S, 3, n, L)),
+            status=private_zeros(L, dtype=np.int64), div=private_zeros((4, L)), hist_t=np.zeros((n_samples, 2)),
+            hist_y=np.zeros((n_samples, 3 * n, L)), hist_c=np.zeros((n_samples, C, WS_ROWS, L)), rows=0,
+        )  # fmt: skip
+        return np.where(index < R, index, -1), prof, y, out, Work.zeros(n, C, S, L)
 
     def run(a):
         index = np.arange(a, a + VL)
-        real = np.where(index < R, index, a)
-        prof = np.ascontiguousarray(np.moveaxis(heights[real], 0, -1))  # (tracks, stations, VL)
-        y = private_zeros(2 * n * VL)
-        y[:] = y0[real].T.reshape(-1)
-        out = dict(
-            obs=private_zeros(3 * C * VL), peak=private_zeros((S, 3, 3, VL)), peak_acc=private_zeros((S, 3, n, VL)),
-            status=private_zeros(VL, dtype=np.int64), div=private_zeros((4, VL)), hist_t=np.zeros((n_samples, 2)),
-            hist_y=np.zeros((n_samples, 3 * n, VL)), hist_c=np.zeros((n_samples, C, WS_ROWS, VL)),
-        )  # fmt: skip
-        taken = ride_batch(y, prof, (0,) * VL, 0.0, h, n_steps, every, sched, load_g, load_a, arrays.contacts,
-                           arrays.slipper_of, arrays.lateral, arrays.mats, inv_spacing, bound,
-                           Work.zeros(n, C, S, VL), out["obs"], out["peak"], out["peak_acc"], out["status"],
-                           out["div"], Samples(out["hist_t"], out["hist_y"], out["hist_c"]), load_aero)  # fmt: skip
+        if every == 0 and VL > WIDTH and VL % WIDTH == 0:
+            groups = [lanes(index[g : g + WIDTH], a) for g in range(0, VL, WIDTH) if a + g < R]
+            outs = [grp[3] for grp in groups]
+            ride_groups(tuple(grp[2] for grp in groups), tuple(grp[1] for grp in groups), (0,) * WIDTH, 0.0, h,
+                        n_steps, *common, tuple(grp[4] for grp in groups), *(tuple(o[k] for o in outs) for k in
+                        ("obs", "peak", "peak_acc", "status", "div")), _samples(outs[0]), load_aero)  # fmt: skip
+            return [(grp[0], grp[3]) for grp in groups]
+        where, prof, y, out, work = lanes(index, a)
+        taken = ride_batch(y, prof, (0,) * VL, 0.0, h, n_steps, every, *common, work, out["obs"], out["peak"],
+                           out["peak_acc"], out["status"], out["div"], _samples(out), load_aero)  # fmt: skip
         out["rows"] = taken // every + 1 if every > 0 else 0
-        return np.where(index < R, index, -1), out
+        return [(where, out)]
 
     return run
+
+
+def _samples(out: dict) -> Samples:
+    return Samples(out["hist_t"], out["hist_y"], out["hist_c"])
 
 
 def _assemble(system, parts, R, duration, h, n_steps, every, notes, bound):
