@@ -5,7 +5,13 @@ Prints wall times, rides/s, and the archive's overhead: the time not spent insid
 executor (``solver.study.ensemble.run_chunk``: profile generation, integration, strain energies),
 as a fraction of the total. Also the time to expand and validate a 10⁵-ride study.
 
-Run: ``.venv/bin/python bench/study.py [--workers N] [--json]``.
+And the kernel's own throughput, measured in this process as ``bench/ride.py`` measures it (the
+thesis baseline ride, 256 rails drawn beforehand, all cores, the best of 3), before and after the
+studies (the better of the two is kept), and the ensemble study's rides/s as a fraction of it:
+``study_over_kernel`` (issue 18's target: at least 0.85). Timings on a shared machine are noisy:
+compare only figures of one run.
+
+Run: ``.venv/bin/python bench/study.py [--workers N] [--ensemble-only] [--repeat N] [--json]``.
 """
 
 from __future__ import annotations
@@ -69,18 +75,44 @@ def expansion_seconds() -> tuple[float, int]:
     return time.perf_counter() - t0, p.n_rides
 
 
+def kernel_rides_per_s(rides: int = 256, repeat: int = 3) -> float:
+    """``bench/ride.py``'s ensemble figure: the thesis baseline ride over ``rides`` rails drawn
+    beforehand, all cores, the best of ``repeat`` (after a warm-up)."""
+    sys.path.insert(0, str(ROOT))
+    from bench.ride import baseline, best_of
+    from solver.ride.driver import simulate
+
+    prep = baseline(rides)
+    kw = prep.ride_kwargs()
+    simulate(prep.system, prep.profile, realizations=range(min(16, rides)), **kw)  # warm
+    return rides / best_of(lambda: simulate(prep.system, prep.profile, **kw), repeat)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--workers", type=int, default=None, help="passed to sledyne study (default: its own)")
+    ap.add_argument("--ensemble-only", action="store_true", help="skip the 6-ride thesis study")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of the ensemble study (the best is kept)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     figures = {}
+    kernel = [kernel_rides_per_s()]
+    names = ["thesis_ensemble"] * max(1, args.repeat)
+    if not args.ensemble_only:
+        names.insert(0, "thesis_study")
     with tempfile.TemporaryDirectory() as tmp:
-        for name in ("thesis_study", "thesis_ensemble"):
-            out = Path(tmp) / name
+        for i, name in enumerate(names):
+            out = Path(tmp) / f"{name}-{i}"
             wall, doc = run_cli(ROOT / "examples" / f"{name}.yaml", out, args.workers)
             rides = sum(c["realizations"] for c in doc["cases"])
             inside, busy = worker_accounting(out)
+            print(
+                f"{name:<16} {rides:>5} rides: {wall:6.2f} s wall (process start-up included), "
+                f"{doc['elapsed_s']:6.2f} s study, {rides / doc['elapsed_s']:8,.0f} rides/s; "
+                f"chunk executor {inside:6.2f} s summed over workers"
+            )
+            if name in figures and figures[name]["study_s"] <= doc["elapsed_s"]:
+                continue  # a repeat that was no faster
             figures[name] = {
                 "rides": rides,
                 "wall_s": wall,
@@ -89,12 +121,16 @@ def main() -> None:
                 "solver_s_summed_over_workers": inside,
                 "worker_busy_s": busy,
             }
-            print(
-                f"{name:<16} {rides:>5} rides: {wall:6.2f} s wall (process start-up included), "
-                f"{doc['elapsed_s']:6.2f} s study, {rides / doc['elapsed_s']:8,.0f} rides/s; "
-                f"chunk executor {inside:6.2f} s summed over workers"
-            )
+    kernel.append(kernel_rides_per_s())
     ens = figures["thesis_ensemble"]
+    figures["kernel_rides_per_s"] = max(kernel)
+    figures["kernel_rides_per_s_before_after"] = kernel
+    figures["study_over_kernel"] = ens["rides_per_s"] / max(kernel)
+    print(
+        "kernel (bench/ride.py's ensemble, this process, before / after): "
+        + " / ".join(f"{k:,.0f}" for k in kernel)
+        + f" rides/s; the ensemble study reaches {figures['study_over_kernel']:.2f} of the better (target 0.85)"
+    )
     overhead = max(0.0, 1.0 - ens["solver_s_summed_over_workers"] / ens["worker_busy_s"])
     figures["archive_overhead_fraction"] = overhead
     print(
