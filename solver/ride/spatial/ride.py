@@ -43,7 +43,7 @@ from solver.ride.spatial.linearized import engaged_matrices
 from solver.ride.spatial.system import LATERAL, SpatialSystem
 from solver.units import unit_system
 
-BATCH_LANES = 4 * WIDTH  # four vector groups a compiled batch (16 lanes with AVX2, 32 with AVX-512)
+BATCH_LANES = 16  # lanes a compiled batch: 2 vector groups with AVX-512, 4 with AVX2 (the fastest measured)
 PEAK_KINDS = ("vertical", "lateral", "resultant")
 
 
