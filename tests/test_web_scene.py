@@ -339,8 +339,12 @@ def test_the_deformation_tab_rides_a_case_of_its_own(session):
         assert panel.cases[name].strain_energy == pytest.approx(arrays["strain_energy"][0, s], rel=1e-9)
 
 
-def test_the_ride_tab_overlays_another_cases_ride(session):
+def test_the_ride_tab_overlays_another_cases_ride(session, archive_dir):
+    _, ids = archive_dir
     panel = session.panels["Ride"]
+    study = panel.studies.dropdown  # the planar thesis study, whatever the tests before this one showed
+    panel.choices.refill(study, study.options, keep=next(o for o in study.options if o.startswith(f"{ids['thesis']}:")))
+    panel.studies.pick()
     shown = panel.replay.inputs.case
     other = next(o for o in panel.compare.options[1:] if not o.startswith(f"case {shown}:"))
     panel.compare.value = other  # on_update: ride again, both drawn
