@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from spatial_support import rails_at_start
+from spatial_support import first_step
 from test_ride_spatial_planar import MASSES, STATIONS, complete, frame, one_spec
 from test_ride_spatial_ride import DECK, GRIDS, SPACING, V, _profile
 
@@ -246,21 +246,13 @@ def test_the_compiled_evaluation_with_aero_is_the_numpy_equations(deck):
     """As ``test_ride_spatial_ride``'s check (contacts in every state): the first recorded η̈ of the
     compiled ride with aero against ``accelerations`` with ``external_load``'s aero term, 10⁻¹¹ of the
     largest η̈; the aero term itself is far above that."""
-    rng = np.random.default_rng(7)
-    stations = 40
-    prof = _profile(*(0.05 * rng.standard_normal((2, stations))), alignment=0.05 * rng.standard_normal((2, stations)))
-    n = deck.n_dof
-    y0 = np.concatenate([0.2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])
     aero = loads(times=[0.0, 1e-3], thrust=[4e4, 5e4], drag=[1e4, 2e4], lift=[3e4, 1e4], station=[150.0, 120.0],
                  h_T=40.0, h_D=25.0, h_cg=18.0)  # fmt: skip
-    _, hist = ride(deck, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, gravity=True, aero=aero)
-    rail, rate = rails_at_start(deck, prof, V)
-    state = (y0[None, :n], y0[None, n:], rail[None], rate[None])
     load = external_load(deck, gravity=G, aero=aero_wrench(deck, aero), time=0.0)
-    expected, forces = accelerations(deck, *state, load)
+    compiled, expected, forces, state = first_step(deck, 7, load, velocity=V, spacing=SPACING, gravity=True, aero=aero)
     assert set(forces.state[0]) >= {-1.0, 1.0}
     scale = np.abs(expected).max()
-    np.testing.assert_allclose(hist.eta_ddot[0], expected[0], rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-11 * scale)
     without, _ = accelerations(deck, *state, external_load(deck, gravity=G))
     assert np.abs(without - expected).max() > 1e-6 * scale
 

@@ -19,14 +19,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from spatial_support import rails_at_start
+from spatial_support import first_step
+from test_ride_spatial_ride import _profile
 
 from solver.fe.assembly import assemble
 from solver.fe.craig_bampton import mass_centre
 from solver.fe.io import load_model
 from solver.rail.profile import RailProfile
 from solver.ride.kernel import W_TOTAL
-from solver.ride.spatial.equations import accelerations, external_load
+from solver.ride.spatial.equations import external_load
 from solver.ride.spatial.ride import ride, simulate
 from solver.ride.spatial.system import LEFT_RAIL, RIGHT_RAIL, VERTICAL, SlipperLaw, build_spatial_system
 
@@ -59,14 +60,6 @@ def system(model):
     return build_spatial_system(model, _laws(MU), n_modes=8)  # 8 modes, as the other 3-D tests
 
 
-def _profile(right, left, alignment=None) -> RailProfile:
-    tracks, rows = ["right", "left"], [right, left]
-    if alignment is not None:
-        tracks += ["right.alignment", "left.alignment"]
-        rows += list(alignment)
-    return RailProfile("measured", SPACING, np.array([rows]), tuple(tracks))
-
-
 def test_a_friction_row_is_mu_times_the_grid_s_fore_aft_row_and_pitches_about_the_cg(model, system):
     cg = mass_centre(model, assemble(model))
     pitch = system.rigid_coordinates[:, 4]  # η of a unit rotation about y through the cg
@@ -83,21 +76,14 @@ def test_without_friction_there_are_no_rows(model):
 
 
 def test_the_compiled_evaluation_with_friction_is_the_numpy_equations(system):
-    rng = np.random.default_rng(11)
-    stations = 40
-    prof = _profile(*(0.05 * rng.standard_normal((2, stations))), alignment=0.05 * rng.standard_normal((2, stations)))
-    n = system.n_dof
-    y0 = np.concatenate([0.2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])  # contacts in all states
-    _, hist = ride(system, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, gravity=True)
-    rail, rate = rails_at_start(system, prof, V)
     load = external_load(system, gravity=G)
-    expected, forces = accelerations(system, y0[None, :n], y0[None, n:], rail[None], rate[None], load)
+    compiled, expected, forces, _ = first_step(system, 11, load, velocity=V, spacing=SPACING, gravity=True)
     assert set(forces.state[0]) >= {-1.0, 1.0}
-    no_friction = np.abs(forces.total) @ system.friction_rows
+    friction = np.abs(forces.total) @ system.friction_rows
     scale = np.abs(expected).max()
     # the friction term is far above the tolerance, so the comparison sees it
-    assert np.abs(np.linalg.solve(system.mass, no_friction[0])).max() > 1e-6 * scale
-    np.testing.assert_allclose(hist.eta_ddot[0], expected[0], rtol=0, atol=1e-11 * scale)
+    assert np.abs(np.linalg.solve(system.mass, friction[0])).max() > 1e-6 * scale
+    np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-11 * scale)
 
 
 @pytest.fixture(scope="module")

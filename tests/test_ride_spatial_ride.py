@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from spatial_support import rails_at_start
+from spatial_support import first_step
 
 from solver.fe.io import load_model
 from solver.rail.profile import RailProfile
-from solver.ride.spatial.equations import accelerations, external_load
+from solver.ride.spatial.equations import external_load
 from solver.ride.spatial.ride import ride, rigid_summary
 from solver.ride.spatial.system import LEFT_RAIL, RIGHT_RAIL, SlipperLaw, build_spatial_system
 
@@ -46,18 +46,11 @@ def _profile(right, left, alignment=None) -> RailProfile:
 
 
 def test_the_compiled_evaluation_is_the_numpy_equations(system):
-    rng = np.random.default_rng(7)
-    stations = 40
-    prof = _profile(*(0.05 * rng.standard_normal((2, stations))), alignment=0.05 * rng.standard_normal((2, stations)))
-    n = system.n_dof
-    y0 = np.concatenate([0.2 * rng.standard_normal(n), 5.0 * rng.standard_normal(n)])  # contacts in all states
-    _, hist = ride(system, prof, velocity=V, duration=1e-4, initial=y0, history_every=1, gravity=True)
-    rail, rate = rails_at_start(system, prof, V)
     load = external_load(system, gravity=386.08858267716535)
-    expected, forces = accelerations(system, y0[None, :n], y0[None, n:], rail[None], rate[None], load)
+    compiled, expected, forces, _ = first_step(system, 7, load, velocity=V, spacing=SPACING, gravity=True)
     assert set(forces.state[0]) >= {-1.0, 1.0}  # the state drawn puts contacts on both faces
     scale = np.abs(expected).max()
-    np.testing.assert_allclose(hist.eta_ddot[0], expected[0], rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(compiled, expected, rtol=0, atol=1e-11 * scale)
 
 
 def test_identical_rails_excite_no_sway_roll_or_yaw(system):
