@@ -53,14 +53,10 @@ def observe_intrinsic(slipper_of, lateral, inv_k, n_slippers: int, n: int):
             h_positive = b.fcmp_ordered(">", args[1], ir.Constant(DOUBLE, 0.0))
             it = ir.VectorType(I64, width) if width > 1 else I64
             mask_bits = ir.IntType(width)
-            fabs = cgutils.get_or_insert_function(
-                b.module, ir.FunctionType(vec.vt, [vec.vt]), f"llvm.fabs.{f'v{width}f64' if width > 1 else 'f64'}"
-            )
             fresh = cgutils.alloca_once_value(b, ir.Constant(I64, 0))
             candidates = cgutils.alloca_once_value(b, ir.Constant(I64, 0))
 
-            def absv(x):
-                return b.call(fabs, [x])
+            absv = vec.abs
 
             def count(mask):
                 bits = b.bitcast(mask, mask_bits) if width > 1 else mask
