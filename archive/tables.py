@@ -11,6 +11,8 @@ a test holds the two together (autogenerate finds no difference).
     study_runs  which run computes which (case, realization) of which study — a table of its own because
                 runs are shared: a study that asks for a computation already made reuses its run
     artifacts   files (content hash, kind, path, size, media type) and what they belong to
+    inference_jobs  a calibration or a model update (one computation each, ``archive.inference``):
+                its submitted document, lifecycle, progress, the report (JSON text) and the updated deck
 
 Times are stored in UTC (``UTCDateTime``). JSON columns hold plain JSON (no NaN: see ``identity.json_safe``).
 """
@@ -175,3 +177,29 @@ class Artifact(Base):
     model_id: Mapped[int | None] = mapped_column(ForeignKey("models.id"), index=True)
     study_id: Mapped[int | None] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+
+
+class InferenceJob(Base):
+    """A calibration or model update (migration 0004; ``archive.inference``)."""
+
+    __tablename__ = "inference_jobs"
+    __table_args__ = (Index("ix_inference_jobs_status_heartbeat_at", "status", "heartbeat_at"), NEVER_REUSE_IDS)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    kind: Mapped[str] = mapped_column(String(16), index=True)  # calibration | update
+    content_hash: Mapped[str] = mapped_column(HASH, index=True)  # the document with its kind
+    identity_hash: Mapped[str] = mapped_column(HASH, unique=True)  # that and the owner
+    title: Mapped[str | None] = mapped_column(String(200))
+    spec: Mapped[str] = mapped_column(Text)  # the submitted document, JSON
+    status: Mapped[str] = mapped_column(String(16))
+    attempt: Mapped[int] = mapped_column(Integer, default=0)
+    worker: Mapped[str | None] = mapped_column(String(200))
+    progress: Mapped[Any | None] = mapped_column(JSONType)
+    result: Mapped[str | None] = mapped_column(Text)  # the report, JSON text served verbatim
+    output: Mapped[str | None] = mapped_column(Text)  # an update's deck
+    error: Mapped[Any | None] = mapped_column(JSONType)
+    owner: Mapped[str | None] = mapped_column(String(200))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime)
+    started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    heartbeat_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
