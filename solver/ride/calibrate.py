@@ -17,6 +17,8 @@ from __future__ import annotations
 import copy
 import math
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -24,16 +26,21 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from scipy import stats
 
+from solver.ride.calibrate_observe import (
+    GRID_QUANTITIES,
+    QUANTITIES,
+    SLIPPER_QUANTITIES,
+    EnvironmentProcessing,
+    check_observation,
+    environment_samples,
+    observed_value,
+    slipper_samples,
+)
 from solver.ride.calibrate_search import maximize, profile_likelihood
 from solver.ride.calibrate_stats import CHI2_1_95, log_density, percentile_rank, positive_sample
 from solver.ride.errors import RideInputError
 from solver.ride.spec import RideSpec
 
-QUANTITIES = {
-    "peak_force": "max_t |F_s|, the slipper's peak dynamic force",
-    "zdd": "|z̈| at the slipper's peak force (Table 2's z̈)",
-    "thetadd": "|θ̈| at the slipper's peak force (Table 2's θ̈)",
-}
 MIN_REALIZATIONS = 8
 KS_CAVEAT = (
     "few observations, from the same rides (not independent), and the parameters were fitted to them: "
@@ -50,7 +57,9 @@ class ParameterSpec(_Spec):
     path: str = Field(min_length=1, description="dotted path into the ride spec, e.g. profile.vmax")
     bounds: tuple[float, float] = Field(description="[low, high], in the spec's units")
     scale: Literal["linear", "log"] = Field("linear", description="search and profile grid in the value or its log")
-    start: float | None = Field(None, description="a first guess (differential evolution's x0)")
+    start: float | None = Field(
+        None, description="a first guess (differential evolution's x0; default: the ride's value)"
+    )
 
     @model_validator(mode="after")
     def _bounds(self):
@@ -59,8 +68,6 @@ class ParameterSpec(_Spec):
             raise ValueError(f"bounds {list(self.bounds)} must be finite with low < high")
         if self.scale == "log" and lo <= 0:
             raise ValueError(f"bounds {list(self.bounds)}: scale log needs a positive low bound")
-        if self.start is not None and not lo <= self.start <= hi:
-            raise ValueError(f"start {self.start} is outside the bounds {list(self.bounds)}")
         return self
 
     def value(self, u: float) -> float:
@@ -77,11 +84,45 @@ class ParameterSpec(_Spec):
         return (value - lo) / (hi - lo)
 
 
+class RecordSpec(_Spec):
+    file: str = Field(min_length=1, description="CSV: a time column and channels (solver.environment.records)")
+    column: str = Field(min_length=1, description="the channel's header")
+    unit: str = Field("g", description="g or a model acceleration unit (in/s^2, ft/s^2, m/s^2, mm/s^2)")
+    time_column: str | None = Field(None, description="default: the first column")
+
+
 class ObservationSpec(_Spec):
-    quantity: Literal["peak_force", "zdd", "thetadd"] = Field(description="; ".join(f"{k}: {v}" for k, v in QUANTITIES.items()))  # fmt: skip
-    slipper: str = Field(description="the slipper whose peak it is (F1, F2, A1, A2)")
-    value: float = Field(gt=0, allow_inf_nan=False, description="the observed value, model units, positive")
+    quantity: Literal["peak_force", "zdd", "thetadd", "strain_energy", "grms", "srs"] = Field(
+        description="; ".join(f"{k}: {v}" for k, v in QUANTITIES.items())
+    )
+    slipper: str | None = Field(None, description="a slipper's quantity: the slipper whose peak it is (F1, F2, A1, A2)")
+    grid: int | None = Field(None, description="grms, srs: the accelerometer's grid (a mass point, vertical)")
+    frequency_hz: float | None = Field(None, gt=0, allow_inf_nan=False, description="srs: the natural frequency")
+    band_hz: tuple[float, float] | None = Field(None, description="grms: the band [low, high], Hz")
+    case: str | None = Field(None, description="with cases: the case whose ride it was observed on")
+    value: float | None = Field(None, gt=0, allow_inf_nan=False, description="the observed value, model units (g)")
+    record: RecordSpec | None = Field(None, description="grms, srs: a test record to compute the value from")
     label: str | None = Field(None, description="where it comes from (e.g. 'Table 2b, 96e4, F1')")
+
+    @model_validator(mode="after")
+    def _band(self):
+        if self.band_hz is not None:
+            lo, hi = self.band_hz
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+                raise ValueError(f"band_hz {list(self.band_hz)} must be finite with 0 ≤ low < high")
+        return self
+
+
+class CaseSpec(_Spec):
+    name: str = Field(min_length=1, description="what observations call it (their case:)")
+    ride: dict = Field(default_factory=dict, description="overrides merged into the ride spec (nested keys)")
+
+
+class EnvironmentSpec(_Spec):
+    resolution_hz: float = Field(5.0, gt=0, description="Welch PSD bin spacing")
+    overlap: float = Field(0.5, ge=0, lt=1, description="Welch segment overlap")
+    window: str = Field("hann", description="Welch window")
+    q: float = Field(10.0, gt=0.5, description="SRS amplification Q = 1/(2ζ)")
 
 
 class OptimizerSpec(_Spec):
@@ -93,11 +134,32 @@ class OptimizerSpec(_Spec):
 
 class CalibrationSpec(_Spec):
     ride: dict = Field(description="the ride spec (solver.ride.spec.RideSpec), an ensemble: realizations ≥ 8")
+    cases: list[CaseSpec] | None = Field(None, min_length=1, description="ride cases, each overrides of ride")
     parameters: list[ParameterSpec] = Field(min_length=1)
     observations: list[ObservationSpec] = Field(min_length=1)
     seed: int | None = Field(None, ge=0, description="the rails' seed for every candidate (default: the ride's)")
     estimator: Literal["lognormal", "kde"] = "lognormal"
+    environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec, description="grms, srs: processing")
     optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
+
+
+def field_name(loc) -> str:
+    """A pydantic error location as the spec's field: ('observations', 0, 'quantity') → observations[0].quantity."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(spec)"
+
+
+def validated_spec(spec: CalibrationSpec | dict) -> CalibrationSpec:
+    """The spec, validated; an invalid one is a RideInputError naming its first bad field."""
+    if isinstance(spec, CalibrationSpec):
+        return spec
+    try:
+        return CalibrationSpec.model_validate(spec)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise RideInputError(field_name(e["loc"]), e["msg"]) from None
 
 
 # ---------------------------------------------------------------- the ride document at a candidate
@@ -126,133 +188,235 @@ def _assign(doc: dict, dump: dict, path: str, value: float) -> None:
     doc[keys[-1]] = value
 
 
-class Calibration:
-    """The objective of a spec: candidate values → the ensemble → log L, with every evaluation kept."""
+def _merged(base: dict, override: dict) -> dict:
+    """``base`` with ``override``'s keys, nested mappings merged key by key (a case's changes)."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
 
-    def __init__(self, spec: CalibrationSpec, base_dir: str | Path = ".", *, threads: int | None = None):
-        self.spec = spec
+
+def _sets(override: dict, path: str) -> bool:
+    node = override
+    for key in path.split("."):
+        if not isinstance(node, dict) or key not in node:
+            return False
+        node = node[key]
+    return True
+
+
+def _validate(doc: dict, where: str) -> RideSpec:
+    try:
+        return RideSpec.model_validate(doc)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise RideInputError(where, f"the ride spec refuses it: {'.'.join(map(str, e['loc']))}: {e['msg']}") from None  # fmt: skip
+
+
+@dataclass
+class RideCase:
+    """One ride case of the calibration: its document (the parameters still at the ride's values),
+    its validated dump (for paths left to defaults), and the observations made on it."""
+
+    name: str | None
+    doc: dict
+    dump: dict
+    observations: list[int]
+    prepared: object = None  # at the ride's own values, for the checks
+
+
+class Calibration:
+    """The objective of a spec: candidate values → each case's ensemble → log L, every evaluation kept."""
+
+    def __init__(self, spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threads: int | None = None,
+                 progress: Callable[[dict], None] | None = None):  # fmt: skip
+        from solver.ride.formulation import prepare_ride
+
+        self.spec = spec = validated_spec(spec)
         self.base_dir = Path(base_dir)
         self.threads = threads
-        try:
-            ride = RideSpec.model_validate(spec.ride)
-        except ValidationError as exc:
-            e = exc.errors()[0]
-            raise RideInputError("ride." + ".".join(str(x) for x in e["loc"]), e["msg"]) from None
-        if ride.resolved_formulation != "thesis":
-            raise RideInputError("ride.formulation", "calibration rides formulation: thesis (the planar ride) so far")
-        if ride.realizations < MIN_REALIZATIONS:
-            raise RideInputError("ride.realizations", f"{ride.realizations}: an ensemble of at least {MIN_REALIZATIONS} is needed")  # fmt: skip
-        self.doc = copy.deepcopy(spec.ride)
-        seed = spec.seed if spec.seed is not None else ride.seed if ride.seed is not None else ride.profile.seed
-        self.seed_note = None
-        if seed is None:
-            seed = DEFAULT_SEED
-            self.seed_note = f"no seed given: the rails' seed is {DEFAULT_SEED}"
-        self.seed = int(seed)
-        self.doc["seed"] = self.seed
-        self._dump = RideSpec.model_validate(self.doc).model_dump()
+        self.progress = progress
+        self.stage = "search"
+        self.timers: dict[str, float] = {}
+        self.processing = EnvironmentProcessing(spec.environment.resolution_hz, spec.environment.overlap,
+                                                spec.environment.window, spec.environment.q)  # fmt: skip
+        ride = self._ride(spec.ride, "ride")
+        self.seed, self.seed_note = self._seed(ride)
+        base = copy.deepcopy(spec.ride) | {"seed": self.seed}
+        self.cases = self._cases(base)
+        first = self.cases[0]
+        self._dump = first.dump  # the parameters' paths and starts are read on the (first) case's ride
         self.initial = []
         for i, p in enumerate(spec.parameters):
-            where = f"parameters[{i}].path"
-            self.initial.append(_resolve(self._dump, p.path, where))
+            self.initial.append(_resolve(first.dump, p.path, f"parameters[{i}].path"))
             for b in p.bounds:
-                self._validate(self._document_with(i, b), f"parameters[{i}].bounds")
-        names = self._slippers()
+                for c in self.cases:
+                    _validate(self._document(c, {i: b}), f"parameters[{i}].bounds")
+            self._check_start(i, p)
+        names = [c.name for c in self.cases] if spec.cases else None
+        for c in self.cases:
+            c.prepared = prepare_ride(c.doc, self.base_dir)
+        by_name = {c.name: c for c in self.cases}
         for i, o in enumerate(spec.observations):
-            if o.slipper not in names:
-                raise RideInputError(f"observations[{i}].slipper", f"no slipper {o.slipper!r} (the ride has {names})")
+            case = by_name.get(o.case) if names is not None else self.cases[0]
+            check_observation(i, o, (case or self.cases[0]).prepared, names)
+            case.observations.append(i)
+        self.observed = [observed_value(i, o, self.base_dir, self.processing) for i, o in enumerate(spec.observations)]
+        self.cases_used = [c for c in self.cases if c.observations]
         self.evaluations: dict[tuple, dict] = {}
         self.reference_seeds = None
 
-    def _slippers(self) -> list[str]:
-        grids = self._dump["slippers"].get("grids")
-        return list(grids) if grids else ["F1", "F2", "A1", "A2"]
-
-    def _document_with(self, i: int, value: float) -> dict:
-        doc = copy.deepcopy(self.doc)
-        _assign(doc, self._dump, self.spec.parameters[i].path, value)
-        return doc
-
-    def _validate(self, doc: dict, where: str) -> RideSpec:
+    def _ride(self, doc: dict, where: str) -> RideSpec:
         try:
-            return RideSpec.model_validate(doc)
+            ride = RideSpec.model_validate(doc)
         except ValidationError as exc:
             e = exc.errors()[0]
-            raise RideInputError(where, f"the ride spec refuses it: {'.'.join(map(str, e['loc']))}: {e['msg']}") from None  # fmt: skip
+            raise RideInputError(where + "." + ".".join(str(x) for x in e["loc"]), e["msg"]) from None
+        if ride.resolved_formulation != "thesis":
+            raise RideInputError(f"{where}.formulation", "calibration rides formulation: thesis (the planar ride) so far")  # fmt: skip
+        if ride.realizations < MIN_REALIZATIONS:
+            raise RideInputError(f"{where}.realizations", f"{ride.realizations}: an ensemble of at least {MIN_REALIZATIONS} is needed")  # fmt: skip
+        return ride
 
-    def document(self, values) -> dict:
-        doc = copy.deepcopy(self.doc)
-        for p, v in zip(self.spec.parameters, values, strict=True):
-            _assign(doc, self._dump, p.path, float(v))
+    def _seed(self, ride: RideSpec) -> tuple[int, str | None]:
+        spec = self.spec
+        seed = spec.seed if spec.seed is not None else ride.seed if ride.seed is not None else ride.profile.seed
+        if seed is None:
+            return DEFAULT_SEED, f"no seed given: the rails' seed is {DEFAULT_SEED}"
+        return int(seed), None
+
+    def _cases(self, base: dict) -> list[RideCase]:
+        if not self.spec.cases:
+            return [RideCase(None, base, RideSpec.model_validate(base).model_dump(), [])]
+        out, seen = [], set()
+        for j, c in enumerate(self.spec.cases):
+            if c.name in seen:
+                raise RideInputError(f"cases[{j}].name", f"{c.name!r} names two cases")
+            seen.add(c.name)
+            for key in ("seed", "realizations"):  # common random numbers: every case rides the same rails
+                if key in c.ride or _sets(c.ride, f"profile.{key}"):
+                    raise RideInputError(f"cases[{j}].ride.{key}", "every case rides the calibration's rails: "
+                                         "the seed and the ensemble's size are the calibration's")  # fmt: skip
+            for i, p in enumerate(self.spec.parameters):
+                if _sets(c.ride, p.path):
+                    raise RideInputError(f"cases[{j}].ride.{p.path}", f"the case sets parameters[{i}].path, which "
+                                         "the calibration varies")  # fmt: skip
+            doc = _merged(base, c.ride)
+            ride = self._ride(doc, f"cases[{j}].ride")
+            out.append(RideCase(c.name, doc, ride.model_dump(), []))
+        return out
+
+    def _check_start(self, i: int, p: ParameterSpec) -> None:
+        lo, hi = p.bounds
+        if p.start is not None:
+            if not lo <= p.start <= hi:
+                raise RideInputError(f"parameters[{i}].start", f"{p.start} is outside the bounds {list(p.bounds)}")
+        elif not lo <= self.initial[i] <= hi:
+            raise RideInputError(f"parameters[{i}].bounds", f"{list(p.bounds)} exclude the start, the ride's "
+                                 f"{p.path} = {self.initial[i]:g} (give start: inside them)")  # fmt: skip
+
+    def start(self, i: int) -> float:
+        p = self.spec.parameters[i]
+        return p.start if p.start is not None else self.initial[i]
+
+    def _document(self, case: RideCase, values: dict[int, float]) -> dict:
+        doc = copy.deepcopy(case.doc)
+        for i, v in values.items():
+            _assign(doc, case.dump, self.spec.parameters[i].path, float(v))
         return doc
 
-    def ensemble(self, values):
-        """(prepared ride, ensemble) of a candidate."""
-        from solver.ride.formulation import run
+    def document(self, values, case: int = 0) -> dict:
+        """The ride document of a case (the first by default) at the candidate ``values``."""
+        return self._document(self.cases[case], dict(enumerate(values)))
 
-        spec = self._validate(self.document(values), "parameters")
-        return run(spec, self.base_dir, history=False, threads=self.threads)
+    def _timed(self, name: str, t0: float) -> None:
+        self.timers[name] = self.timers.get(name, 0.0) + time.perf_counter() - t0
 
-    def samples(self, ens) -> list[np.ndarray]:
-        ok = ens.status == 0
-        names = ens.slipper_names
-        out = []
-        for o in self.spec.observations:
-            s = names.index(o.slipper)
-            if o.quantity == "peak_force":
-                x = ens.peak_force[ok, s]
-            else:
-                x = np.abs(ens.peak_acc[ok, s, 0 if o.quantity == "zdd" else 1])
-            out.append(x)
-        return out
+    def _case_samples(self, case: RideCase, values) -> tuple[list[np.ndarray], object, int]:
+        """(each of the case's observations' values over its ensemble, the prepared ride, diverged rides)."""
+        from solver.ride.driver import simulate
+        from solver.ride.formulation import prepare_ride
+
+        t0 = time.perf_counter()
+        prep = prepare_ride(_validate(self._document(case, dict(enumerate(values))), "parameters"), self.base_dir)
+        self._timed("prepare", t0)
+        t0 = time.perf_counter()
+        ens, _ = simulate(prep.system, prep.profile, threads=self.threads, **prep.ride_kwargs())
+        self._timed("ensemble", t0)
+        seeds = [(d["entropy"], tuple(d["spawn_key"])) for d in (ens.seeds or [])]
+        if self.reference_seeds is None:
+            self.reference_seeds = seeds
+        elif seeds != self.reference_seeds:  # common random numbers, or the comparison means nothing
+            raise RuntimeError(f"candidate {values}, case {case.name}: other rails than the first candidate's")
+        obs = [self.spec.observations[i] for i in case.observations]
+        at_slipper = [k for k, o in enumerate(obs) if o.quantity in SLIPPER_QUANTITIES]
+        at_grid = [k for k, o in enumerate(obs) if o.quantity in GRID_QUANTITIES]
+        samples: list = [None] * len(obs)
+        t0 = time.perf_counter()
+        for k, x in zip(at_slipper, slipper_samples(prep, ens, [obs[k] for k in at_slipper]), strict=True):
+            samples[k] = x
+        self._timed("peaks", t0)
+        if at_grid:
+            t0 = time.perf_counter()
+            env = environment_samples(prep, [obs[k] for k in at_grid], self.processing, self.threads)
+            for k, x in zip(at_grid, env, strict=True):
+                samples[k] = x
+            self._timed("environments", t0)
+        return samples, prep, int((ens.status != 0).sum())
 
     def evaluate(self, values) -> dict:
         key = tuple(float(v) for v in values)
         if key in self.evaluations:
             return self.evaluations[key]
-        prep, ens = self.ensemble(key)
-        seeds = [(d["entropy"], tuple(d["spawn_key"])) for d in (ens.seeds or [])]
-        if self.reference_seeds is None:
-            self.reference_seeds = seeds
-        elif seeds != self.reference_seeds:  # common random numbers, or the comparison means nothing
-            raise RuntimeError(f"candidate {key} rode other rails than the first candidate")
-        samples = self.samples(ens)
-        terms = [log_density(o.value, x, self.spec.estimator) for o, x in zip(self.spec.observations, samples, strict=True)]  # fmt: skip
-        rec = {
-            "values": key,
-            "log_likelihood": float(sum(terms)),
-            "terms": terms,
-            "samples": samples,
-            "diverged": int((ens.status != 0).sum()),
-            "notes": prep.notes,
-        }
+        samples: list = [None] * len(self.spec.observations)
+        notes, diverged = [], {}
+        for case in self.cases_used:
+            case_samples, prep, bad = self._case_samples(case, key)
+            for i, x in zip(case.observations, case_samples, strict=True):
+                samples[i] = x
+            notes.extend(n for n in prep.notes if n not in notes)
+            diverged[case.name] = bad
+        t0 = time.perf_counter()
+        terms = [log_density(v, x, self.spec.estimator) for (v, _), x in zip(self.observed, samples, strict=True)]
+        self._timed("likelihood", t0)
+        rec = {"values": key, "log_likelihood": float(sum(terms)), "terms": terms, "samples": samples,
+               "diverged": sum(diverged.values()), "diverged_by_case": diverged, "notes": notes}  # fmt: skip
         self.evaluations[key] = rec
+        if self.progress is not None:
+            self.progress({"stage": self.stage, "evaluations": len(self.evaluations), "values": list(key),
+                           "log_likelihood": rec["log_likelihood"]})  # fmt: skip
         return rec
 
     def loglik(self, values) -> float:
         return self.evaluate(values)["log_likelihood"]
 
 
-def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threads: int | None = None) -> dict:
-    """Estimate, profile-likelihood interval, percentile ranks and their KS test (docs/calibration.md)."""
+def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threads: int | None = None,
+              progress: Callable[[dict], None] | None = None) -> dict:  # fmt: skip
+    """The library's entry point (the CLI's and the API's): a spec (a parsed YAML/JSON dict or a
+    ``CalibrationSpec``) → the report (docs/calibration.md): estimate, profile-likelihood interval,
+    percentile ranks and their KS test. ``base_dir``: where the spec's relative paths (model, test
+    records) are. ``progress``, if given, is called after every new evaluation with
+    ``{"stage": "search" | "profile", "evaluations": n, "values": [...], "log_likelihood": float}``.
+    Bad input raises ``RideInputError`` (a ValueError) whose ``field`` names the spec's field."""
     t0 = time.perf_counter()
-    spec = spec if isinstance(spec, CalibrationSpec) else CalibrationSpec.model_validate(spec)
-    cal = Calibration(spec, base_dir, threads=threads)
+    cal = Calibration(spec, base_dir, threads=threads, progress=progress)
+    spec = cal.spec
     params = spec.parameters
     best, best_ll = maximize(cal)
+    cal.stage = "profile"
     n_points = spec.optimizer.profile_points or (25 if len(params) == 1 else 9)
     results, profiles, moved = profile_likelihood(cal, best, best_ll, n_points)
     if moved:
         best = [r["estimate"] for r in results]
     best_ll = cal.loglik(best)
     rec = cal.evaluate(best)
-    obs = []
-    for o, x, term in zip(spec.observations, rec["samples"], rec["terms"], strict=True):
-        q = np.percentile(x, [5, 50, 95])
-        obs.append({"quantity": o.quantity, "slipper": o.slipper, "value": o.value, "label": o.label,
-                    "percentile": percentile_rank(o.value, x), "log_density": term,
-                    "ensemble_p5": float(q[0]), "ensemble_median": float(q[1]), "ensemble_p95": float(q[2]),
-                    "ensemble_values": len(x), "positive_values": len(positive_sample(x))})  # fmt: skip
+    obs = [_observation_report(o, value, source, x, term)
+           for o, (value, source), x, term in zip(spec.observations, cal.observed, rec["samples"], rec["terms"],
+                                                  strict=True)]  # fmt: skip
     ranks = [r["percentile"] for r in obs]
     ks = stats.kstest(ranks, "uniform")
     notes = list(rec["notes"]) + ([cal.seed_note] if cal.seed_note else [])
@@ -266,6 +430,8 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
                      "(a rough objective); the estimate is the search's")  # fmt: skip
     if moved:
         notes.append("the profile grid found a higher likelihood than the search; the estimate is that grid point")
+    if any(o.quantity in GRID_QUANTITIES for o in spec.observations):
+        notes.append("environment observations: " + "; ".join(cal.processing.statement().values()))
     return {
         "parameters": results,
         "log_likelihood": best_ll,
@@ -282,14 +448,40 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
             "caveat": KS_CAVEAT,
         },
         "profiles": profiles,
+        "cases": [
+            {"name": c.name, "observations": len(c.observations), "diverged": rec["diverged_by_case"][c.name]}
+            for c in cal.cases_used
+        ],
         "realizations": int(cal._dump["realizations"]),
+        "rides_per_evaluation": int(cal._dump["realizations"]) * len(cal.cases_used),
         "diverged": rec["diverged"],
         "seed": cal.seed,
-        "rails": {"common": True, "seeds": [list(s[1]) for s in (cal.reference_seeds or [])[:3]], "entropy": cal.seed},
+        "rails": {
+            "common": True,
+            "seeds": [list(s[1]) for s in (cal.reference_seeds or [])[:3]],
+            "entropy": cal.seed,
+            "cases": "every case rides the same rail realizations",
+        },
         "evaluations": len(cal.evaluations),
+        "timers_s": dict(cal.timers),
         "notes": notes,
         "elapsed_s": time.perf_counter() - t0,
     }
+
+
+def _observation_report(o: ObservationSpec, value: float, source, x: np.ndarray, term: float) -> dict:
+    q = np.percentile(x, [5, 50, 95])
+    out = {"quantity": o.quantity, "slipper": o.slipper, "grid": o.grid, "case": o.case, "value": value,
+           "label": o.label, "percentile": percentile_rank(value, x), "log_density": term,
+           "ensemble_p5": float(q[0]), "ensemble_median": float(q[1]), "ensemble_p95": float(q[2]),
+           "ensemble_values": len(x), "positive_values": len(positive_sample(x))}  # fmt: skip
+    if o.frequency_hz is not None:
+        out["frequency_hz"] = o.frequency_hz
+    if o.band_hz is not None:
+        out["band_hz"] = list(o.band_hz)
+    if source is not None:
+        out["record"] = source
+    return out
 
 
 def estimator_statement(estimator: str) -> str:

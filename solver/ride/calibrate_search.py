@@ -48,7 +48,7 @@ def maximize(cal, fixed: dict[int, float] | None = None) -> tuple[list[float], f
         r = optimize.minimize_scalar(f, bounds=(0.0, 1.0), method="bounded", options={"xatol": opt.xatol})
         u = [float(r.x)]
     else:
-        x0 = [params[i].coordinate(params[i].start) if params[i].start is not None else 0.5 for i in free]
+        x0 = [params[i].coordinate(cal.start(i)) for i in free]
         r = optimize.differential_evolution(f, [(0.0, 1.0)] * len(free), seed=cal.seed, popsize=opt.popsize,
                                             maxiter=opt.maxiter, polish=False, x0=x0, tol=1e-6)  # fmt: skip
         u = [float(x) for x in r.x]

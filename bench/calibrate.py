@@ -1,0 +1,93 @@
+"""Benchmark a 1-D ride calibration (printed, not a timed test; issue 16's target: 20 candidates × 500
+rides in ≤ 30 s on this machine).
+
+The calibration is examples/calibrate_thesis.yaml's (V_max of the bundled MX forebody sled from
+Table 2b at k = 96·10⁴, 2.001-s rides, SLEDYNE integrator), at ``--rides`` realizations per candidate.
+Prints:
+
+- the first evaluation (compiles or loads the kernel, reads and analyses the model): s;
+- ``--candidates`` evaluations of the objective at V_max values spread over the bounds (each one
+  ensemble on the common rails): total s, s a candidate, rides/s, and where the time went (the
+  ride's preparation, the ensemble, the likelihood), from the calibration's own timers;
+- with ``--profile``: the top of cProfile's cumulative listing of those evaluations.
+
+``--json``: the last line is one JSON object with ``seconds``, ``rides_per_s`` and the breakdown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pstats
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from solver.ride.calibrate import Calibration, CalibrationSpec  # noqa: E402
+
+SPEC = ROOT / "examples" / "calibrate_thesis.yaml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--candidates", type=int, default=20)
+    ap.add_argument("--rides", type=int, default=500)
+    ap.add_argument("--threads", type=int, default=None, help="ensemble threads (default: all cores)")
+    ap.add_argument("--profile", action="store_true", help="cProfile the candidates' evaluations")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    doc = yaml.safe_load(SPEC.read_text())
+    doc["ride"]["realizations"] = a.rides
+    doc.pop("cases", None)
+    spec = CalibrationSpec.model_validate(doc)
+    t0 = time.perf_counter()
+    cal = Calibration(spec, SPEC.parent, threads=a.threads)
+    setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cal.loglik([0.05])
+    first = time.perf_counter() - t0
+    cal.timers.clear()
+    p = spec.parameters[0]
+    values = [p.value(u) for u in np.linspace(0.02, 0.98, a.candidates)]
+    prof = cProfile.Profile() if a.profile else None
+    t0 = time.perf_counter()
+    if prof:
+        prof.enable()
+    for v in values:
+        cal.loglik([v])
+    if prof:
+        prof.disable()
+    seconds = time.perf_counter() - t0
+    rides = a.candidates * a.rides * max(1, len(cal.cases_used))
+    out = {
+        "candidates": a.candidates,
+        "rides_per_candidate": a.rides,
+        "threads": a.threads or os.cpu_count(),
+        "setup_s": setup,
+        "first_evaluation_s": first,
+        "seconds": seconds,
+        "seconds_per_candidate": seconds / a.candidates,
+        "rides_per_s": rides / seconds,
+        "breakdown_s": {k: round(v, 3) for k, v in cal.timers.items()},
+        "load_average": os.getloadavg()[0],
+    }
+    print(f"setup {setup:.2f} s; first evaluation (kernel load, model) {first:.2f} s")
+    print(f"{a.candidates} candidates × {a.rides} rides: {seconds:.2f} s ({seconds / a.candidates:.3f} s a candidate, "
+          f"{rides / seconds:.0f} rides/s, {out['threads']} threads, load average {out['load_average']:.2f})")  # fmt: skip
+    print("where the time went: " + ", ".join(f"{k} {v:.2f} s" for k, v in cal.timers.items()))
+    if prof:
+        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+    if a.json:
+        print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
