@@ -4,6 +4,13 @@ The study is submitted to the archive at ``--out`` (idempotent: the same spec is
 so an interrupted run resumes where it stopped), worker processes execute its chunks (the same
 task body the Celery workers run), a progress line follows them, and the reduce step writes
 the per-realization Parquet table and prints the summary tables.
+
+``sledyne study delete ID`` deletes a finished or canceled study from the archive at ``--out``
+with the retention of ``DELETE /api/v1/studies/{id}`` (``Archive.delete_study``, docs/service.md):
+its cases, tables and the runs no other study shares go, and the files nothing names any more are
+removed at once. It refuses a queued or running study unless ``--cancel`` cancels it first. Run on
+the archive's machine, it is the archive's administrator: it may delete any owner's study. (A spec
+file named ``delete`` is given as ``./delete``.)
 """
 
 from __future__ import annotations
@@ -21,8 +28,14 @@ DEFAULT_DATA_DIR = "./sledyne-data"
 
 
 def register(sub) -> None:
-    p = sub.add_parser("study", help="run a parametric / Monte Carlo study into the result archive")
-    p.add_argument("spec", help="study spec (YAML/JSON; schema: sledyne schema study)")
+    p = sub.add_parser(
+        "study",
+        help="run a parametric / Monte Carlo study into the result archive (or: study delete ID)",
+        usage="sledyne study SPEC [options]\n       sledyne study delete ID [--cancel] [--out DIR]",
+    )
+    p.add_argument("spec", help="study spec (YAML/JSON; schema: sledyne schema study), or 'delete'")
+    p.add_argument("study_id", nargs="?", metavar="ID", help="with 'delete': the study to delete")
+    p.add_argument("--cancel", action="store_true", help="with 'delete': cancel a queued or running study first")
     p.add_argument("--out", default=DEFAULT_DATA_DIR, help=f"archive directory (default {DEFAULT_DATA_DIR})")
     p.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: the CPU count; 0 = in this process)"
@@ -119,6 +132,48 @@ def _progress(
 
 
 def run(args) -> int:
+    if args.spec == DELETE:
+        return delete(args)
+    if args.study_id is not None:
+        raise UserError(f"sledyne study takes one spec file; to delete a study: sledyne study {DELETE} ID")
+    return run_study(args)
+
+
+DELETE = "delete"
+
+
+def delete(args) -> int:
+    """Delete one study with the API's retention rule; exit 2 for an unknown or a live study."""
+    from archive.records import StudyStatus
+    from archive.store import NotFoundError, StudyLiveError
+
+    if args.study_id is None or not args.study_id.isdigit():
+        raise UserError(f"sledyne study {DELETE} ID: give the study's id (a number), not {args.study_id!r}")
+    study_id = int(args.study_id)
+    if not Path(args.out).is_dir():
+        raise UserError(f"no archive at {args.out} (--out names the archive directory)")
+    archive = open_archive(args.out)
+    try:
+        try:
+            study = archive.get_study(study_id)
+            if args.cancel and study.status in (StudyStatus.QUEUED, StudyStatus.RUNNING):
+                archive.cancel_study(study_id)
+            archive.delete_study(study_id)
+        except NotFoundError:
+            raise UserError(f"no study {study_id} in the archive at {args.out}") from None
+        except StudyLiveError:
+            raise UserError(
+                f"study {study_id} is {study.status.value}: cancel it first (--cancel, or POST /api/v1/jobs/{study_id}/cancel)"
+            ) from None
+    finally:
+        archive.close()
+    print(
+        f"deleted study {study_id} '{study.title or ''}' ({study.status.value}); its unshared runs and files are gone"
+    )
+    return 0
+
+
+def run_study(args) -> int:
     from archive.inputs import run_input
     from archive.submission import StudyInputError, submit
 

@@ -2,9 +2,22 @@
 valid ones and, through its negative mode, invalid ones — for every operation, with a valid write
 key, and the API must never answer 5xx, must answer in the media types it declares and with the
 status codes it documents. The archive holds an uploaded model and a finished study, so reads of
-existing ids reach the result code paths too."""
+existing ids reach the result code paths too.
+
+The default run is short (25 examples an operation, derandomized: the same examples every time). A
+longer search, e.g. for an hour of a release check::
+
+    SLEDYNE_FUZZ_EXAMPLES=400 SLEDYNE_FUZZ_RANDOM=1 .venv/bin/pytest -q tests/test_api_fuzz.py \
+        --hypothesis-show-statistics
+
+``SLEDYNE_FUZZ_EXAMPLES`` is the examples per operation (and per generation mode), ``SLEDYNE_FUZZ_RANDOM``
+draws fresh examples instead of the fixed ones, ``SLEDYNE_FUZZ_OPERATIONS`` (comma-separated
+operation ids, e.g. ``studies-submit_study``) fuzzes only those. docs/service.md (Tests) has the last
+long run."""
 
 from __future__ import annotations
+
+import os
 
 import pytest
 import schemathesis
@@ -17,6 +30,9 @@ from archive.execute import work
 from archive.reduce import reduce
 
 _STATE: dict = {}
+EXAMPLES = int(os.environ.get("SLEDYNE_FUZZ_EXAMPLES", "25"))
+DERANDOMIZE = not os.environ.get("SLEDYNE_FUZZ_RANDOM")
+OPERATIONS = [o.strip() for o in os.environ.get("SLEDYNE_FUZZ_OPERATIONS", "").split(",") if o.strip()]
 
 
 def _app():
@@ -46,6 +62,8 @@ def _app():
 
 
 schema = schemathesis.openapi.from_asgi("/api/v1/openapi.json", _app())
+if OPERATIONS:
+    schema = schema.include(operation_id=OPERATIONS)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -57,7 +75,7 @@ def _close_app():
 
 
 @schema.parametrize()
-@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=DERANDOMIZE)
 def test_no_server_errors_and_documented_answers(case):
     case.call_and_validate(
         headers={"X-API-Key": _STATE["key"]},

@@ -303,3 +303,48 @@ def test_a_study_whose_every_ride_diverged_is_not_run_again(api):
     replay = submit(client, alice, http_study(ref, realizations=2))
     assert (replay.json()["id"], replay.headers["idempotent-replayed"]) == (job["id"], "true")
     assert replay.json()["status"] == "failed"
+
+
+# --- sledyne study delete ----------------------------------------------------------------------------
+
+
+def test_cli_study_delete_has_the_apis_retention(api, monkeypatch, capsys):
+    """``sledyne study delete ID`` (there was no way to delete a study from the CLI): refused while the
+    study runs (exit 2, naming the cancel), then the study goes, its shared runs stay with the other
+    owner's study, and once the last study is deleted its runs' files go too."""
+    from cli.main import main
+
+    client, alice, bob, ref = api
+    archive = client.app.state.archive
+    monkeypatch.setenv("SLEDYNE_DATABASE_URL", archive.settings.database_url)
+    out = str(archive.settings.data_dir)
+    mine = submit(client, alice, http_study(ref, realizations=2)).json()
+    assert main(["study", "delete", str(mine["id"]), "--out", out]) == 2
+    assert "cancel it first (--cancel" in capsys.readouterr().err
+    assert client.get(f"/api/v1/studies/{mine['id']}").status_code == 200  # untouched
+    finish(client, mine["id"])
+    his = submit(client, bob, http_study(ref, realizations=2)).json()
+    reduce(archive, his["id"])
+    arrays = [r["arrays_hash"] for r in client.get(f"/api/v1/studies/{mine['id']}/runs").json()["items"]]
+    assert main(["study", "delete", str(his["id"]), "--out", out]) == 0
+    assert f"deleted study {his['id']}" in capsys.readouterr().out
+    assert client.get(f"/api/v1/studies/{his['id']}").status_code == 404
+    assert all(archive.arrays.exists(h) for h in arrays)  # Alice's study still links them
+    assert main(["study", "delete", str(mine["id"]), "--out", out]) == 0
+    assert not any(archive.arrays.exists(h) for h in arrays)
+    assert list(archive.table_dir.rglob("*.parquet")) == []
+    assert main(["study", "delete", str(mine["id"]), "--out", out]) == 2
+    assert f"no study {mine['id']}" in capsys.readouterr().err
+    assert main(["study", "delete", "seven", "--out", out]) == 2
+
+
+def test_cli_study_delete_cancel_deletes_a_live_study(api, monkeypatch):
+    from cli.main import main
+
+    client, alice, _, ref = api
+    archive = client.app.state.archive
+    monkeypatch.setenv("SLEDYNE_DATABASE_URL", archive.settings.database_url)
+    job = submit(client, alice, http_study(ref, realizations=2)).json()
+    assert main(["study", "delete", str(job["id"]), "--cancel", "--out", str(archive.settings.data_dir)]) == 0
+    assert client.get(f"/api/v1/jobs/{job['id']}").status_code == 404
+    assert archive.list_runs().items == []
