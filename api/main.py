@@ -19,7 +19,7 @@ from fastapi.routing import APIRoute
 from api import origins, problems, tables
 from api.fairness import SubmitRate
 from api.queue import make_client
-from api.routes import environments, health, jobs, models, results, runs, studies
+from api.routes import calibrations, environments, health, jobs, models, results, runs, studies, updates
 from api.settings import API_PREFIX, ApiSettings
 from archive.store import Archive
 
@@ -61,7 +61,7 @@ def create_app(settings: ApiSettings | None = None) -> FastAPI:
     problems.install(app)
     # Only the names the API is served as (DNS rebinding), and only these pages' scripts (CORS).
     origins.install(app, allowed_hosts=settings.allowed_hosts, cors_origins=settings.cors_origins)
-    for module in (health, models, studies, jobs, results, environments, runs):
+    for module in (health, models, studies, jobs, results, environments, runs, calibrations, updates):
         app.include_router(module.router, prefix=API_PREFIX)
     app.openapi = lambda: _openapi(app)
     return app

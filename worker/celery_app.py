@@ -16,12 +16,13 @@ from archive.queue import APP_NAME, celery_config
 from archive.settings import QueueSettings
 
 TASKS_MODULE = "worker.tasks"
+INFERENCE_MODULE = "worker.inference"  # calibrations and model updates
 
 
 def make_celery(settings: QueueSettings | None = None) -> Celery:
     """The workers' Celery app for these settings."""
     settings = settings or QueueSettings()
-    app = Celery(APP_NAME, broker=settings.broker_url, include=[TASKS_MODULE])
+    app = Celery(APP_NAME, broker=settings.broker_url, include=[TASKS_MODULE, INFERENCE_MODULE])
     app.conf.update(celery_config(settings))
     app.conf.sledyne = settings  # the tasks read their settings from the app they run in
     return app

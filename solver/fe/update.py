@@ -15,6 +15,7 @@ Jacobian: df/dx = (dλ/dx) / (8π² f), dMAC/dx from the shape sensitivities (Ne
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Annotated
 
@@ -196,6 +197,20 @@ class _Problem:
         return np.vstack(rows)
 
 
+def _reporting(residuals, spec: UpdateSpec, progress: Callable[[dict], None]):
+    """``residuals`` that also report each evaluation (the count is scipy's ``nfev``)."""
+    count = 0
+
+    def reported(x):
+        nonlocal count
+        r = residuals(x)
+        count += 1
+        progress({"evaluations": count, "max_evaluations": spec.max_iterations, "cost": float(0.5 * r @ r)})
+        return r
+
+    return reported
+
+
 def _macs(problem: _Problem, result: ModalResult, pairs) -> list[float | None]:
     out = []
     for t in range(len(pairs)):
@@ -204,9 +219,25 @@ def _macs(problem: _Problem, result: ModalResult, pairs) -> list[float | None]:
     return out
 
 
-def update_model(model: StructuralModel, spec: UpdateSpec) -> UpdateResult:
-    """Fit the parameters' factors to the target modes (see the module docstring)."""
+def check_targets(model: StructuralModel, spec: UpdateSpec) -> None:
+    """What ``update_model`` checks before it solves anything: each parameter names a card field the
+    model has, with bounds that hold the start; each target shape names grids the model has and
+    components 1-6 or T1…R3; a target's ``mode`` is within the modes computed. ``ModelError`` naming
+    the parameter or the target (``modes.N…``) otherwise."""
     problem = _Problem(model, spec)
+    for t, target in enumerate(spec.modes):
+        if target.mode is not None and target.mode > problem.n_modes:
+            raise ModelError(f"modes.{t}.mode: mode {target.mode} is beyond the {problem.n_modes} modes computed")
+
+
+def update_model(
+    model: StructuralModel, spec: UpdateSpec, *, progress: Callable[[dict], None] | None = None
+) -> UpdateResult:
+    """Fit the parameters' factors to the target modes (see the module docstring). ``progress``, if
+    given, is called after every residual evaluation with ``{evaluations, max_evaluations, cost}``
+    (an exception it raises stops the fit: a service's cancel)."""
+    problem = _Problem(model, spec)
+    residuals = problem.residuals if progress is None else _reporting(problem.residuals, spec, progress)
     params = problem.params
     x0 = np.ones(len(params))
     lo = np.array([p.bounds[0] for p in params])
@@ -214,7 +245,7 @@ def update_model(model: StructuralModel, spec: UpdateSpec) -> UpdateResult:
     r0 = problem.residuals(x0)
     initial, pairs0 = problem.solve(x0)
     fit = least_squares(
-        problem.residuals,
+        residuals,
         x0,
         jac=problem.jacobian,
         bounds=(lo, hi),
