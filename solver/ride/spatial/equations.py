@@ -176,10 +176,7 @@ def static_state(system: SpatialSystem, rail: np.ndarray, load: np.ndarray, *, m
         todo = todo[np.abs(grad[todo]).max(axis=1) > 1e-10 * scale[todo]]  # forces balance to 10⁻¹⁰ of the largest load
         if todo.size == 0:
             return x
-        # a contact in its gap adds a thousandth of its spring to the step's matrix, so the weight
-        # finds the railhead instead of a flat direction; the line search keeps every step downhill
-        soft = active[todo] + INACTIVE_SPRING * k * (active[todo] == 0)
-        step = -_newton_steps(K + (B.T * soft[:, None, :]) @ B, grad[todo], held)
+        step = -_newton_steps(K, B, k, active[todo] != 0, grad[todo], held)
         slope = _dots(grad[todo], step)
         t = np.ones(todo.size)
         pending = np.arange(todo.size)  # positions in ``todo`` still halving
@@ -227,9 +224,28 @@ def _held_basis(K: np.ndarray, B: np.ndarray, k: np.ndarray) -> np.ndarray | Non
     return None if held.all() else u[:, held]
 
 
-def _newton_steps(A: np.ndarray, grad: np.ndarray, held: np.ndarray | None) -> np.ndarray:
-    """Minimum-norm solutions of the stacked A (R, n, n) x = grad (R, n), in the held coordinates."""
-    if held is None:
-        return np.linalg.solve(A, grad[..., None])[..., 0]
-    reduced = held.T @ A @ held
-    return _times(np.linalg.solve(reduced, _times(grad, held)[..., None])[..., 0], held.T)
+def _newton_steps(K, B, k, engaged: np.ndarray, grad: np.ndarray, held: np.ndarray | None) -> np.ndarray:
+    """Minimum-norm solutions of (K + Bᵀ diag(s_r) B) x_r = grad_r (R, n), in the held coordinates.
+
+    A contact in its gap adds a thousandth of its spring to the step's matrix, so the weight finds the
+    railhead instead of a flat direction (the line search keeps every step downhill). s_r is thus
+    k or k/1000 per contact, as ``engaged`` (R, C) says: the rows share at most 2^C matrices, far
+    fewer in practice, each inverted once; a row's step is its gradient times its pattern's inverse
+    (``_times``: the bits a realization has alone)."""
+    patterns, which = np.unique(_pattern_codes(engaged), return_inverse=True)
+    step = np.empty_like(grad)
+    for p in range(patterns.size):
+        rows = np.flatnonzero(which == p)
+        A = K + (B.T * np.where(engaged[rows[0]], k, INACTIVE_SPRING * k)) @ B
+        if held is None:
+            step[rows] = _times(grad[rows], np.linalg.inv(A).T)
+        else:
+            inverse = np.linalg.inv(held.T @ A @ held)
+            step[rows] = _times(_times(_times(grad[rows], held), inverse.T), held.T)
+    return step
+
+
+def _pattern_codes(engaged: np.ndarray) -> np.ndarray:
+    """One label per row of the boolean (R, C): its bits as bytes (any C), compared whole."""
+    packed = np.ascontiguousarray(np.packbits(engaged, axis=1))
+    return packed.view(np.dtype((np.void, packed.shape[1]))).ravel()

@@ -85,20 +85,21 @@ def spatial_arrays(system: SpatialSystem, tracks: list[int]) -> SpatialArrays:
 
 def contact_tracks(system: SpatialSystem, profile: RailProfile) -> tuple[np.ndarray, list[int], list[str]]:
     """(heights with a straight track appended where needed, each contact's track, notes)."""
-    heights, tracks, notes = profile.heights, [], []
-    straight = None
+    tracks, notes = _contact_tracks(system, profile)
+    return _with_straight(profile.heights, tracks), tracks, notes
+
+
+def _contact_tracks(system: SpatialSystem, profile: RailProfile) -> tuple[list[int], list[str]]:
+    """Each contact's track in ``profile.heights``; a sideways contact on a rail without an alignment
+    track gets the index one past the profile's tracks, a straight track appended only where a
+    batch's rails are copied (``_with_straight``; copying the ensemble's heights costs tens of ms)."""
+    straight, tracks, notes = len(profile.tracks), [], []
     for c in system.contacts:
         if c.direction == LATERAL:
-            rail = _rail_name(system, c.slipper)
-            name = f"{rail}.alignment"
-            if name in profile.tracks:
-                tracks.append(profile.tracks.index(name))
-                continue
-            if straight is None:
-                straight = heights.shape[1]
-                heights = np.concatenate([heights, np.zeros_like(heights[:, :1])], axis=1)
+            name = f"{_rail_name(system, c.slipper)}.alignment"
+            if name not in profile.tracks and not notes:
                 notes.append("the profile has no alignment tracks: the rails are straight sideways")
-            tracks.append(straight)
+            tracks.append(profile.tracks.index(name) if name in profile.tracks else straight)
         else:
             name = c.slipper if c.slipper in profile.tracks else _rail_name(system, c.slipper)
             if name not in profile.tracks:
@@ -107,7 +108,14 @@ def contact_tracks(system: SpatialSystem, profile: RailProfile) -> tuple[np.ndar
                     f"slipper {c.slipper} rides the {name!r} rail but the profile has tracks {list(profile.tracks)}",
                 )
             tracks.append(profile.tracks.index(name))
-    return np.ascontiguousarray(heights), tracks, notes
+    return tracks, notes
+
+
+def _with_straight(heights: np.ndarray, tracks: list[int]) -> np.ndarray:
+    """``heights`` (R, tracks, stations), with a zero track appended where a contact's track is one past them."""
+    if max(tracks, default=0) < heights.shape[1]:
+        return np.ascontiguousarray(heights)
+    return np.concatenate([heights, np.zeros_like(heights[:, :1])], axis=1)
 
 
 def _rail_name(system: SpatialSystem, slipper: str) -> str:
@@ -224,7 +232,8 @@ def simulate(
     h = profile.spacing / (steps_per_station * velocity.maximum)
     n_steps = max(1, math.ceil(duration / h - 1e-9))
     _check_step(system, h)
-    heights, tracks, notes = contact_tracks(system, profile)
+    heights = profile.heights
+    tracks, notes = _contact_tracks(system, profile)
     arrays = spatial_arrays(system, tracks)
     _check_covers(profile, velocity, arrays, n_steps * h, units.length)
     wrench = aero_wrench(system, aero) if aero is not None else None
@@ -242,13 +251,13 @@ def simulate(
     threads = threads or os.cpu_count() or 1
     loads = (load_g, load_a, load_aero)
     if converged:  # each realization refined on its own, one a thread (issue 14)
-        parts, report = ride_converged(system, heights, profile.spacing, arrays, velocity, wrench, loads, y0, h,
-                                       n_steps, every, bound, integrator, threads)  # fmt: skip
+        parts, report = ride_converged(system, _with_straight(heights, tracks), profile.spacing, arrays, velocity,
+                                       wrench, loads, y0, h, n_steps, every, bound, integrator, threads)  # fmt: skip
         ens, histories = _assemble(system, parts, heights.shape[0], duration, h, n_steps, every, notes, bound)
         ens.integration = report
         return ens, histories
     VL = int(lanes) if lanes else batch_lanes(heights.shape[0], threads)
-    run = _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL)
+    run = _batch_runner(system, heights, tracks, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL)
     starts = range(0, heights.shape[0], VL)
     workers = max(1, min(threads, len(starts)))
     if workers == 1:
@@ -297,12 +306,14 @@ def _check_covers(profile, velocity, arrays, t_end, unit) -> None:
 
 
 def _rails_at(heights, arrays, X, spacing) -> tuple[np.ndarray, np.ndarray]:
-    """(R, C) rail value and slope under each contact at aft position X (eq. 44)."""
+    """(R, C) rail value and slope under each contact at aft position X (eq. 44); ``heights`` as
+    ``profile.heights`` or with the straight track appended."""
     pos = (X + arrays.contacts[:, 8]) / spacing
     i = np.clip(np.floor(pos + 1e-9).astype(int), 0, heights.shape[2] - 2)
     frac = pos - i
     tr = arrays.contacts[:, 7].astype(int)
-    y0, y1 = heights[:, tr, i], heights[:, tr, i + 1]
+    near = _with_straight(heights[:, :, i.min() : i.max() + 2], list(tr))  # the stations under the contacts
+    y0, y1 = near[:, tr, i - i.min()], near[:, tr, i - i.min() + 1]
     return y0 + (y1 - y0) * frac, (y1 - y0) / spacing
 
 
@@ -314,13 +325,14 @@ def _initial(system, heights, arrays, sched, load, spacing, initial) -> np.ndarr
     return initial_state(initial, heights.shape[0], system.n_dof, static)
 
 
-def _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL):
+def _batch_runner(system, heights, tracks, arrays, sched, loads, y0, h, n_steps, every, bound, profile, VL):
     """``run(a)``: the batch of VL lanes from realization a, as a list of (realizations, outputs)
     parts. Without histories a batch of several vector groups rides as that many one-group batches
     (``integrator.ride_groups``: the same bits, faster); spare lanes ride realization a again."""
     load_g, load_a, load_aero = loads
     n, C, S = system.n_dof, len(system.contacts), len(system.slippers)
     R = heights.shape[0]
+    n_tracks = max(heights.shape[1], max(tracks) + 1)
     n_samples = n_steps // every + 1 if every > 0 else 0
     inv_spacing = 1.0 / profile.spacing
     common = (
@@ -337,7 +349,8 @@ def _batch_runner(system, heights, arrays, sched, loads, y0, h, n_steps, every, 
 
     def lanes(index, a):
         real = np.where(index < R, index, a)
-        prof = np.ascontiguousarray(np.moveaxis(heights[real], 0, -1))  # (tracks, stations, lanes)
+        prof = np.zeros((n_tracks, heights.shape[2], len(index)))  # (tracks, stations, lanes)
+        prof[: heights.shape[1]] = np.moveaxis(heights[real], 0, -1)  # a straight track after them stays 0
         y = private_zeros(2 * n * len(index))
         y[:] = y0[real].T.reshape(-1)
         L = len(index)
