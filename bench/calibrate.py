@@ -7,8 +7,10 @@ Prints:
 
 - the first evaluation (compiles or loads the kernel, reads and analyses the model): s;
 - ``--candidates`` evaluations of the objective at V_max values spread over the bounds (each one
-  ensemble on the common rails): total s, s a candidate, rides/s, and where the time went (the
-  ride's preparation, the ensemble, the likelihood), from the calibration's own timers;
+  ensemble on the common rails): total wall s, s a candidate, rides/s, the process's CPU time over
+  all threads (and that divided by the threads: the wall time on idle cores, since the ensemble's
+  threads share nothing but the start), the load average, and where the time went (the ride's
+  preparation, the ensemble, the likelihood), from the calibration's own timers;
 - with ``--profile``: the top of cProfile's cumulative listing of those evaluations.
 
 ``--json``: the last line is one JSON object with ``seconds``, ``rides_per_s`` and the breakdown.
@@ -58,7 +60,7 @@ def main() -> None:
     p = spec.parameters[0]
     values = [p.value(u) for u in np.linspace(0.02, 0.98, a.candidates)]
     prof = cProfile.Profile() if a.profile else None
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if prof:
         prof.enable()
     for v in values:
@@ -66,22 +68,28 @@ def main() -> None:
     if prof:
         prof.disable()
     seconds = time.perf_counter() - t0
+    cpu = time.process_time() - c0  # every thread of the process: what an idle machine would need
+    threads = a.threads or os.cpu_count()
     rides = a.candidates * a.rides * max(1, len(cal.cases_used))
     out = {
         "candidates": a.candidates,
         "rides_per_candidate": a.rides,
-        "threads": a.threads or os.cpu_count(),
+        "threads": threads,
         "setup_s": setup,
         "first_evaluation_s": first,
         "seconds": seconds,
         "seconds_per_candidate": seconds / a.candidates,
         "rides_per_s": rides / seconds,
+        "cpu_s": cpu,
+        "idle_estimate_s": cpu / threads,
         "breakdown_s": {k: round(v, 3) for k, v in cal.timers.items()},
         "load_average": os.getloadavg()[0],
     }
     print(f"setup {setup:.2f} s; first evaluation (kernel load, model) {first:.2f} s")
     print(f"{a.candidates} candidates × {a.rides} rides: {seconds:.2f} s ({seconds / a.candidates:.3f} s a candidate, "
           f"{rides / seconds:.0f} rides/s, {out['threads']} threads, load average {out['load_average']:.2f})")  # fmt: skip
+    print(f"CPU time {cpu:.2f} s over all threads: on {threads} idle cores about {cpu / threads:.1f} s (wall time "
+          "above includes waiting for the cores other processes hold)")
     print("where the time went: " + ", ".join(f"{k} {v:.2f} s" for k, v in cal.timers.items()))
     if prof:
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
