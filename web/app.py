@@ -21,6 +21,7 @@ import viser
 # The panels are imported here, not at the first browser's connection: trimesh and the archive's
 # SQLAlchemy and Arrow take seconds to import, which the first engineer would otherwise wait for.
 from web.backend.base import Backend, BackendError
+from web.panels.calibration import CalibrationPanel
 from web.panels.deformation import DeformationPanel
 from web.panels.environment import EnvironmentPanel
 from web.panels.model import ModelPanel
@@ -41,6 +42,7 @@ TABS = (
     Tab("Environment", "wave-square", EnvironmentPanel),
     Tab("Study", "table", StudyPanel),
     Tab("New study", "player-play", SubmitPanel),
+    Tab("Calibration", "target", CalibrationPanel),
 )
 
 

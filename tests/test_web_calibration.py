@@ -1,0 +1,157 @@
+"""The Calibration panel (web/panels/calibration.py): a calibration's objective against its parameter
+and its observations on the calibrated distributions, an update's frequencies and deck — the charts
+checked against the job's report (the same numbers, the interval's ends where the profile crosses
+the threshold), and the tab drawn in headless Chromium (a screenshot kept for a reader)."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from service_support import DECK
+from test_api_calibrations import TARGETS, calibration
+from web_support import session_on_server, skip_client_build
+
+from archive.inference import InferenceJobs
+from archive.inference_run import execute_job
+from archive.references import model_ref
+from archive.settings import ArchiveSettings
+from archive.store import Archive
+from solver.ride.synthetic import thesis_like_sled
+from web import headless
+from web.backend.local import LocalBackend
+
+
+def computed(archive: Archive, kind: str, document: dict, name: str) -> int:
+    jobs = InferenceJobs(archive)
+    job, _ = jobs.create(kind, document, title=name)
+    jobs.claim(job.id, "test")
+    assert execute_job(archive, job.id, "test", threads=1, heartbeat_s=0.05)
+    return job.id
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    """An archive with one calibration (V_max of a synthetic sled, four observations) and one update."""
+    data = tmp_path_factory.mktemp("calibration-archive")
+    archive = Archive.open(ArchiveSettings(data_dir=data))
+    try:
+        sled = archive.put_model(thesis_like_sled().model_dump_json(), "json", title="synthetic sled")
+        deck = archive.put_model(DECK.read_text(), "bdf", title=DECK.name)
+        doc = calibration(model_ref(sled.content_hash))
+        doc["observations"] = [{"quantity": q, "slipper": s, "value": v}
+                               for q, s, v in (("zdd", "F1", 3.0e4), ("zdd", "A2", 2.0e4), ("peak_force", "F1", 2.5e4),
+                                               ("peak_force", "A2", 2.0e4))]  # fmt: skip
+        computed(archive, "calibration", doc, "V_max from four peaks")
+        computed(archive, "update", {"model": model_ref(deck.content_hash), "targets": TARGETS}, "mode 1 to 100 Hz")
+    finally:
+        archive.close()
+    return data
+
+
+@pytest.fixture
+def panel(data_dir):
+    backend = LocalBackend(data_dir)
+    with session_on_server(backend) as session:
+        yield session.panels["Calibration"], backend
+    backend.close()
+
+
+def report_of(backend, kind: str) -> dict:
+    job = next(j for j in InferenceJobs(backend.archive).list().items if j.kind == kind)
+    return json.loads(job.result)
+
+
+def test_the_objective_and_the_observations_are_the_reports(panel):
+    panel, backend = panel
+    assert [e.kind for e in panel.entries] == ["update", "calibration"]  # newest first
+    panel.choices.refill(panel.picker, panel.picker.options, keep=next(o for o in panel.picker.options if o.startswith("calibration")))  # fmt: skip
+    panel.show()
+    report = report_of(backend, "calibration")
+    p = report["parameters"][0]
+    assert "succeeded" in panel.status.content
+    assert f"{p['estimate']:.4g}" in panel.summary.content
+    objective = panel.first.handle
+    x, profile, threshold, estimate, _ends = (np.asarray(c) for c in objective.data)
+    # Every evaluated point of the report's profile is on the line, at its log L.
+    for v, ll in zip(report["profiles"][0]["values"], report["profiles"][0]["log_likelihood"], strict=True):
+        k = int(np.searchsorted(x, v))
+        assert x[k] == v and profile[k] == pytest.approx(ll, abs=1e-12)
+    assert np.all(threshold == pytest.approx(report["log_likelihood"] - p["interval"]["threshold"] / 2, abs=1e-12))
+    (mark,) = objective.series[3]["points"]["filter"]
+    assert x[mark] == p["estimate"] and estimate[mark] == report["log_likelihood"]
+    low, high = objective.series[4]["points"]["filter"]
+    assert (x[low], x[high]) == (p["interval"]["low"], p["interval"]["high"])
+    # An end located by the root finder is where the profile crosses the threshold: the profile's
+    # points on either side of it lie on either side of the threshold.
+    refined = [k for end, k in (("low", low), ("high", high)) if end in p["interval"]["refined"]]
+    assert refined, p["interval"]
+    for k in refined:
+        assert (profile[k - 1] - threshold[k]) * (profile[k + 1] - threshold[k]) <= 0
+    ranks = panel.second.handle
+    xs, p95, p5, median, observed = (np.asarray(c) for c in ranks.data)
+    assert list(xs) == [0.0, 1.0, 2.0, 3.0]
+    assert list(observed) == [100 * o["percentile"] for o in report["observations"]]
+    assert set(p5) == {5.0} and set(p95) == {95.0} and set(median) == {50.0}
+    assert ranks.axes[0]["values"] == ("zdd F1", "zdd A2", "peak_force F1", "peak_force A2")
+    assert f"{report['uniformity']['p_value']:.4g}" in panel.second_caption.content
+
+
+def test_an_update_shows_its_frequencies_and_offers_its_deck(panel):
+    panel, backend = panel
+    panel.choices.refill(panel.picker, panel.picker.options, keep=next(o for o in panel.picker.options if o.startswith("update")))  # fmt: skip
+    panel.show()
+    report = report_of(backend, "update")
+    _x, target, initial, final = (np.asarray(c) for c in panel.first.handle.data)
+    m = report["modes"][0]
+    assert (target[0], initial[0], final[0]) == (m["target_hz"], m["initial_hz"], m["final_hz"])
+    assert panel.deck_button.visible
+    panel._download_deck()
+    ((name, content),) = panel.session.downloads.items()
+    job = next(j for j in InferenceJobs(backend.archive).list().items if j.kind == "update")
+    assert name == f"update-{job.id}.bdf" and content.decode() == job.output
+    assert "No target gave a mode shape" in panel.second_caption.content
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(not Path(headless.CHROMIUM).exists(), reason=f"no Chromium at {headless.CHROMIUM}")
+def test_the_tab_in_a_browser(data_dir, tmp_path):
+    """The Calibration tab in headless Chromium: both charts drawn with the report's points; the
+    screenshot is kept (SLEDYNE_SCREENSHOT_DIR, else the test's directory) for a person to look at."""
+    from web.app import Viewer
+
+    skip_client_build()
+    viewer = Viewer(LocalBackend(data_dir), port=0, verbose=False)
+    try:
+        with headless.chromium() as browser:
+            page = headless.open_viewer(browser, viewer.url, viewport={"width": 1280, "height": 900})
+            headless.dismiss_webgl_notice(page)
+            headless.open_tab(page, "Calibration")
+            headless.choose(page, "Job", next(e.label for e in viewer_entries(data_dir) if e.kind == "calibration"))
+            page.get_by_text("Objective against profile.vmax").first.wait_for(timeout=60_000)
+            page.wait_for_timeout(1000)
+            titles = page.evaluate(
+                """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) =>
+                    [(chart.root.querySelector('.u-title') || {}).textContent || '', chart.data[0].length])"""
+            )
+            drawn = dict(titles)
+            assert drawn["Observations on the calibrated distributions"] == 4
+            assert drawn["Objective against profile.vmax"] >= 5
+            out = Path(os.environ.get("SLEDYNE_SCREENSHOT_DIR", tmp_path))
+            page.screenshot(path=str(out / "calibration-tab.png"), full_page=True)
+            page.close()
+    finally:
+        viewer.stop()
+
+
+def viewer_entries(data_dir):
+    from web.panels.calibration import Jobs
+
+    backend = LocalBackend(data_dir)
+    try:
+        return Jobs(backend).list()
+    finally:
+        backend.close()

@@ -1,0 +1,419 @@
+"""Calibration panel: the service's calibrations (``sledyne calibrate``) and model updates
+(``sledyne update``) — what was inferred, how sure, and how well the result explains what was seen.
+
+* A calibration: each parameter's estimate and 95 % profile-likelihood interval; the objective
+  (log-likelihood) against the parameter — the profile's points, the χ²₁ threshold that bounds the
+  interval, the estimate and the interval's ends marked; and the observations placed on the
+  calibrated ensemble's distributions: each observation's percentile rank in the ensemble of its
+  quantity, against the ensemble's 5–95 % band and median, with the Kolmogorov–Smirnov test of the
+  ranks (a calibrated model that explains the observations puts them anywhere in the band, evenly).
+* An update: each parameter's initial value, estimate and factor; each target's frequency beside
+  the model's initial and final ones, and the MAC of its shape where one was given; the updated deck
+  to download.
+
+The jobs are read from the backend's archive (``archive.inference``), or over HTTP from the API the
+viewer was pointed at (``/calibrations``, ``/updates``); the report is the job's result, the same
+JSON the CLI prints with ``--json``.
+"""
+
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass
+
+import numpy as np
+import viser.uplot as uplot
+
+from web import charts
+from web.backend.base import BackendError
+from web.panels.base import Panel
+from web.session import Session
+
+CHART_ASPECT = 1.6
+PLURAL = {"calibration": "calibrations", "update": "updates"}
+BELOW_MAX = 25.0  # log-likelihood units below the maximum the objective chart shows at most
+BAND = (5.0, 95.0)  # the ensemble band the observations are placed against (the report's P5, P95)
+
+
+# --- reading the jobs ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class JobEntry:
+    kind: str
+    id: int
+    name: str | None
+    status: str
+
+    @property
+    def label(self) -> str:
+        return f"{self.kind} {self.id}" + (f": {self.name}" if self.name else "") + f" ({self.status})"
+
+
+class Jobs:
+    """The backend's calibration and update jobs: its archive's, or its API's."""
+
+    def __init__(self, backend):
+        self.backend = backend
+
+    def _archive_jobs(self):
+        from archive.inference import InferenceJobs
+
+        try:
+            return InferenceJobs(self.backend.archive)
+        except AttributeError:  # the HTTP backend has no archive of its own
+            return None
+
+    def list(self) -> list[JobEntry]:
+        jobs = self._archive_jobs()
+        if jobs is not None:
+            page, out = None, []
+            while page is None or page.next_cursor:
+                page = jobs.list(cursor=page.next_cursor if page else None, limit=500)
+                out += [JobEntry(j.kind, j.id, j.title, j.status.value) for j in page.items]
+        else:
+            out = [JobEntry(kind, j["id"], j.get("name"), j["status"])
+                   for kind, plural in PLURAL.items() for j in self.backend._all(f"/{plural}")]  # fmt: skip
+        return sorted(out, key=lambda e: (e.id, e.kind), reverse=True)
+
+    def state(self, entry: JobEntry) -> tuple[dict, dict | None, str | None]:
+        """(the job: status, progress, error; its report once succeeded; an update's deck)."""
+        import json
+
+        jobs = self._archive_jobs()
+        if jobs is not None:
+            j = jobs.get(entry.id, entry.kind)
+            job = {"status": j.status.value, "progress": j.progress, "error": j.error, "name": j.title}
+            return job, (json.loads(j.result) if j.result else None), j.output
+        path = f"/{PLURAL[entry.kind]}/{entry.id}"
+        job = self.backend._json(path)
+        if job["status"] != "succeeded":
+            return job, None, None
+        report = self.backend._json(f"{path}/result")
+        deck = self.backend._request("GET", f"{path}/deck").text if entry.kind == "update" else None
+        return job, report, deck
+
+
+# --- the charts ----------------------------------------------------------------------------------------
+
+
+@dataclass
+class ChartSpec:
+    columns: list
+    series: list
+    axes: tuple
+    scales: dict
+    title: str
+    caption: str
+    bands: list | None = None
+    x_range: tuple[float, float] | None = None
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "—"
+    x = float(x)
+    return f"{x:.4g}" if 1e-3 <= abs(x) < 1e5 or x == 0 else f"{x:.3e}"
+
+
+def objective_chart(report: dict, i: int) -> ChartSpec:
+    """log L against parameter i: the profile's points, the threshold log L_max − χ²₁(95 %)/2, the
+    estimate and the interval's ends (on the profile, interpolated between its points)."""
+    p, profile = report["parameters"][i], report["profiles"][i]
+    iv = p["interval"]
+    x = np.asarray(profile["values"], float)
+    y = np.asarray(profile["log_likelihood"], float)
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    top = float(report["log_likelihood"])
+    threshold = top - float(iv.get("threshold", 3.84)) / 2.0
+    log = p.get("scale") == "log"
+    marks = {"estimate": float(p["estimate"]), "low": float(iv["low"]), "high": float(iv["high"])}
+    xs = np.unique(np.concatenate([x, list(marks.values())]))
+    coordinate = np.log if log else (lambda v: v)
+    ys = np.interp(coordinate(xs), coordinate(x), y) if x.size else np.full(xs.size, top)
+    ys[np.searchsorted(xs, marks["estimate"])] = top  # the estimate's own log L (the report's)
+    at = {k: int(np.searchsorted(xs, v)) for k, v in marks.items()}
+    points = tuple(int(np.searchsorted(xs, v)) for v in x)
+    name = p["path"]
+    profile_line = charts.line("log L (profile)", "#1f77b4", width=2.0)
+    profile_line["points"] = uplot.Series_Points(show=True, size=5, stroke="#1f77b4", fill="#1f77b4", filter=points)
+    estimate = charts.dots(f"estimate {_fmt(marks['estimate'])}", "#d62728", size=11.0)
+    estimate["points"]["filter"] = (at["estimate"],)
+    ends = charts.dots(f"95 % interval [{_fmt(marks['low'])}, {_fmt(marks['high'])}]", "#2ca02c", size=10.0)
+    ends["points"]["filter"] = (at["low"], at["high"])
+    columns = [xs, ys, np.full(xs.size, threshold), ys, ys]
+    series = [charts.x_series(name), profile_line,
+              charts.line(f"threshold log L_max − {iv.get('threshold', 3.84) / 2:.2f}", "#555555", dash=(6, 4)),
+              estimate, ends]  # fmt: skip
+    lowest = max(float(ys.min()), top - BELOW_MAX)
+    scales = charts.scales(x_log=log)
+    scales["y"] = uplot.Scale(auto=False, range=(lowest - 0.5, top + 0.05 * (top - lowest) + 0.5))
+    clipped = float(ys.min()) < top - BELOW_MAX
+    y_size = charts.y_axis_size(np.array([lowest, top]))
+    axes = charts.axes(name, "log-likelihood", y_size=y_size)
+    axes[0]["space"] = charts.x_space(xs)
+    open_ends = [e for e in ("low", "high") if iv.get(f"{e}_at_bound")]
+    caption = (
+        f"<b>{html.escape(name)}</b>: log L over {x.size} evaluated points ({'log' if log else 'linear'} axis). "
+        f"Red: the estimate; green: the interval's ends, where the profile crosses the dashed threshold "
+        f"(2·Δlog L = {iv.get('threshold', 3.84):.2f}, χ²₁ 95 %)."
+        + (f" The {' and '.join(open_ends)} end is at a bound: the interval is open there." if open_ends else "")
+        + ("" if iv.get("contiguous", True) else " ⚠ The profile is rough: points outside the threshold lie inside "
+           "the interval (its hull is reported); a larger ensemble smooths it.")
+        + (f" Points more than {BELOW_MAX:g} below the maximum are off the chart." if clipped else "")
+    )  # fmt: skip
+    return ChartSpec(columns, series, axes, scales, f"Objective against {name}", caption)
+
+
+def observation_label(o: dict) -> str:
+    where = o.get("slipper") or (f"grid {o['grid']}" if o.get("grid") is not None else "")
+    extra = f" {o['frequency_hz']:g} Hz" if o.get("frequency_hz") else ""
+    case = f" [{o['case']}]" if o.get("case") else ""
+    return f"{o['quantity']} {where}{extra}{case}".strip()
+
+
+def percentile_chart(report: dict) -> ChartSpec:
+    """Each observation's percentile rank in the calibrated ensemble of its quantity, against the
+    ensemble's 5–95 % band and its median (one category per observation)."""
+    obs = report["observations"]
+    n = len(obs)
+    xs = np.arange(n, dtype=float)
+    ranks = np.array([100.0 * float(o["percentile"]) for o in obs])
+    observed = charts.dots("observation's percentile in the ensemble", "#d62728", size=10.0)
+    series = [charts.x_series("observation"), charts.line("ensemble P95", "#1f77b4", width=0.75, dash=(3, 3)),
+              charts.line("ensemble P5", "#1f77b4", width=0.75, dash=(3, 3)),
+              charts.line("ensemble median", "#1f77b4", width=1.0), observed]  # fmt: skip
+    columns = [xs, np.full(n, BAND[1]), np.full(n, BAND[0]), np.full(n, 50.0), ranks]
+    labels = [observation_label(o) for o in obs]
+    scales = charts.scales()
+    scales["y"] = uplot.Scale(auto=False, range=(0.0, 100.0))
+    axes = charts.axes("observation", "percentile in the calibrated ensemble [%]", y_size=50,
+                       x_axis=charts.categorical_axis("observation", labels))  # fmt: skip
+    u = report.get("uniformity") or {}
+    inside = sum(BAND[0] <= r <= BAND[1] for r in ranks)
+    caption = (
+        f"Each observation placed on the calibrated ensemble's distribution of its quantity "
+        f"({report.get('realizations')} rides per candidate): its percentile rank (mid-rank). Shaded: the "
+        f"ensemble's 5–95 %; {inside} of {n} inside. A model that explains the observations scatters them "
+        f"evenly over 0–100 %: Kolmogorov–Smirnov D = {_fmt(u.get('statistic'))}, p = {_fmt(u.get('p_value'))} "
+        f"(n = {u.get('n', n)}; {html.escape(str(u.get('caveat', '')))})."
+    )
+    bands = [{"series": (1, 2), "fill": "rgba(31,119,180,0.12)"}]
+    return ChartSpec(columns, series, axes, scales, "Observations on the calibrated distributions", caption,
+                     bands=bands, x_range=charts.category_range(n))  # fmt: skip
+
+
+def target_label(m: dict, k: int) -> str:
+    return f"target {k + 1} → mode {m['mode']}"
+
+
+def frequency_chart(report: dict) -> ChartSpec:
+    """Each target's frequency beside the model's initial and final frequency of its paired mode."""
+    modes = report["modes"]
+    xs = np.arange(len(modes), dtype=float)
+    columns = [xs] + [np.array([float(m[k]) for m in modes]) for k in ("target_hz", "initial_hz", "final_hz")]
+    series = [charts.x_series("target"), charts.dots("target", "#000000", size=11.0),
+              charts.dots("initial model", "#7f7f7f", size=8.0), charts.dots("updated model", "#d62728", size=8.0)]  # fmt: skip
+    labels = [target_label(m, k) for k, m in enumerate(modes)]
+    axes = charts.axes("target", "frequency [Hz]", y_size=charts.y_axis_size(*columns[1:]),
+                       x_axis=charts.categorical_axis("target", labels))  # fmt: skip
+    worst = max(abs(m["final_hz"] / m["target_hz"] - 1.0) for m in modes)
+    caption = (
+        f"Target frequencies (black) and the paired model modes before (grey) and after (red) the update; "
+        f"the largest remaining error is {100 * worst:.3g} %. "
+        + ("Converged" if report.get("converged") else "⚠ NOT converged")
+        + f" after {report.get('iterations')} evaluations; cost {_fmt(report.get('cost_initial'))} → "
+        f"{_fmt(report.get('cost_final'))}."
+    )
+    return ChartSpec(columns, series, axes, charts.scales(), "Target against initial and final frequencies", caption,
+                     x_range=charts.category_range(len(modes)))  # fmt: skip
+
+
+def mac_chart(report: dict) -> ChartSpec | None:
+    """MAC of each target shape with its paired mode, before and after (None: no target has a shape)."""
+    shaped = [(k, m) for k, m in enumerate(report["modes"]) if m.get("mac_final") is not None]
+    if not shaped:
+        return None
+    xs = np.arange(len(shaped), dtype=float)
+    columns = [xs, np.array([float(m["mac_initial"]) for _, m in shaped]),
+               np.array([float(m["mac_final"]) for _, m in shaped])]  # fmt: skip
+    series = [charts.x_series("target"), charts.dots("MAC, initial model", "#7f7f7f", size=8.0),
+              charts.dots("MAC, updated model", "#d62728", size=8.0)]  # fmt: skip
+    scales = charts.scales()
+    scales["y"] = uplot.Scale(auto=False, range=(0.0, 1.02))
+    axes = charts.axes("target", "MAC", y_size=50,
+                       x_axis=charts.categorical_axis("target", [target_label(m, k) for k, m in shaped]))  # fmt: skip
+    caption = "Modal assurance criterion of each target shape with its paired mode (1: the same shape)."
+    return ChartSpec(columns, series, axes, scales, "Mode-shape correlation (MAC)", caption,
+                     x_range=charts.category_range(len(shaped)))  # fmt: skip
+
+
+# --- the tables ----------------------------------------------------------------------------------------
+
+_TABLE = '<table style="font-size:0.8em;border-collapse:collapse;width:100%">'
+_CELL = 'style="padding:1px 4px;text-align:right"'
+
+
+def _table(header: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th {_CELL}>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td {_CELL}>{c}</td>" for c in row) + "</tr>" for row in rows)
+    return f"{_TABLE}<tr>{head}</tr>{body}</table>"
+
+
+def calibration_summary(report: dict) -> str:
+    rows = []
+    for p in report["parameters"]:
+        iv = p["interval"]
+        low = ("≤ " if iv.get("low_at_bound") else "") + _fmt(iv["low"])
+        high = _fmt(iv["high"]) + (" (bound)" if iv.get("high_at_bound") else "")
+        rows.append([html.escape(p["path"]), f"<b>{_fmt(p['estimate'])}</b>", f"[{low}, {high}]", _fmt(p["initial"]),
+                     f"[{_fmt(p['bounds'][0])}, {_fmt(p['bounds'][1])}]"])  # fmt: skip
+    params = _table(["parameter", "estimate", "95 % interval", "spec's value", "bounds"], rows)
+    obs = _table(
+        ["observation", "value", "ens. P5", "median", "P95", "percentile"],
+        [[html.escape(observation_label(o)), _fmt(o["value"]), _fmt(o["ensemble_p5"]), _fmt(o["ensemble_median"]),
+          _fmt(o["ensemble_p95"]), f"{100 * o['percentile']:.1f} %"] for o in report["observations"]],
+    )  # fmt: skip
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in report.get("notes") or [])
+    return (
+        f"{params}<div style='font-size:0.78em;margin:4px 0'>log L = {_fmt(report['log_likelihood'])} at the "
+        f"estimate; {report.get('evaluations')} candidates × {report.get('rides_per_evaluation', report.get('realizations'))} "
+        f"rides on common rails (seed {report.get('seed')}). <i>Estimator:</i> {html.escape(report.get('estimator', ''))}. "
+        f"<i>Interval:</i> {html.escape(report.get('interval_method', ''))}.</div>{obs}"
+        + (f"<ul style='font-size:0.75em;margin:4px 0;padding-left:16px'>{notes}</ul>" if notes else "")
+    )  # fmt: skip
+
+
+def update_summary(report: dict) -> str:
+    params = _table(
+        ["parameter", "initial", "estimate", "factor"],
+        [[html.escape(f"{p['card']} {p['id']} {p['field']}"), _fmt(p["initial"]), f"<b>{_fmt(p['estimate'])}</b>",
+          f"{p['factor']:.5f}"] for p in report["parameters"]],
+    )  # fmt: skip
+    modes = _table(
+        ["target", "target Hz", "initial Hz", "final Hz", "MAC initial", "MAC final"],
+        [[target_label(m, k), _fmt(m["target_hz"]), _fmt(m["initial_hz"]), _fmt(m["final_hz"]), _fmt(m["mac_initial"]),
+          _fmt(m["mac_final"])] for k, m in enumerate(report["modes"])],
+    )  # fmt: skip
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in report.get("notes") or [])
+    return params + modes + (f"<ul style='font-size:0.75em;margin:4px 0;padding-left:16px'>{notes}</ul>" if notes else "")  # fmt: skip
+
+
+def _caption(text: str) -> str:
+    return f'<div style="font-size:0.78em;line-height:1.35;margin:2px 0">{text}</div>'
+
+
+# --- the panel -----------------------------------------------------------------------------------------
+
+
+class CalibrationPanel(Panel):
+    def __init__(self, session: Session):
+        super().__init__(session)
+        gui = self.gui
+        self.reader = Jobs(session.backend)
+        self.entries: list[JobEntry] = []
+        self.picker = gui.add_dropdown("Job", ("(loading…)",), hint="calibrations and model updates of the service")
+        self.refresh_button = gui.add_button("Refresh", icon="refresh", hint="read the jobs and their progress again")
+        self.status = gui.add_markdown("")
+        self.summary = gui.add_html("")
+        self.parameter = gui.add_dropdown("Parameter", ("(none)",), visible=False)
+        self.first_caption = gui.add_html("")
+        self.first = charts.Chart(gui, aspect=CHART_ASPECT)
+        self.second_caption = gui.add_html("")
+        self.second = charts.Chart(gui, aspect=CHART_ASPECT)
+        self.deck_button = gui.add_button("Download the updated deck (.bdf)", icon="download", visible=False)
+        self.report: dict | None = None
+        self.deck: str | None = None
+        self.entry: JobEntry | None = None
+        self.choices.on_change(self.picker, lambda user: self.show())
+        self.choices.on_change(self.parameter, lambda user: self._draw_objective())
+        self.refresh_button.on_click(lambda _: self.refresh())
+        self.deck_button.on_click(lambda _: self._download_deck())
+
+    def start(self) -> None:
+        self.refresh()
+
+    def refresh(self) -> None:
+        try:
+            self.entries = self.reader.list()
+        except BackendError as exc:
+            self.say(f"⚠ {exc}")
+            return
+        if not self.entries:
+            self.choices.refill(self.picker, ["(none)"])
+            self.say("No calibrations or model updates yet: submit one to the service (`POST /api/v1/calibrations`, "
+                     "`POST /api/v1/updates`; docs/service.md).")  # fmt: skip
+            return
+        keep = self.entry.label if self.entry else None
+        kept = next((e.label for e in self.entries if self.entry and (e.kind, e.id) == (self.entry.kind, self.entry.id)), keep)  # fmt: skip
+        self.choices.refill(self.picker, [e.label for e in self.entries], keep=kept)
+        self.show()
+
+    def show(self) -> None:
+        entry = next((e for e in self.entries if e.label == self.picker.value), None)
+        if entry is None:
+            return
+        self.entry = entry
+        try:
+            job, self.report, self.deck = self.reader.state(entry)
+        except BackendError as exc:
+            self.say(f"⚠ {exc}")
+            return
+        self.say(self._status_line(entry, job))
+        with self.session.atomic():
+            self.deck_button.visible = bool(self.deck)
+            self.parameter.visible = entry.kind == "calibration" and self.report is not None
+            if self.report is None:
+                self.summary.content = self.first_caption.content = self.second_caption.content = ""
+                self.first.visible = self.second.visible = False
+                return
+        if entry.kind == "calibration":
+            self.summary.content = calibration_summary(self.report)
+            self.choices.refill(self.parameter, [p["path"] for p in self.report["parameters"]])
+            self._draw_objective()
+            self._draw(self.second, self.second_caption, percentile_chart(self.report))
+        else:
+            self.summary.content = update_summary(self.report)
+            self._draw(self.first, self.first_caption, frequency_chart(self.report))
+            mac = mac_chart(self.report)
+            if mac is None:
+                self.second.visible = False
+                self.second_caption.content = _caption("No target gave a mode shape: no MAC to show.")
+            else:
+                self._draw(self.second, self.second_caption, mac)
+
+    def _status_line(self, entry: JobEntry, job: dict) -> str:
+        status = job["status"]
+        text = f"**{entry.kind.capitalize()} {entry.id}**" + (
+            f" ({html.escape(job['name'])})" if job.get("name") else ""
+        )
+        text += f": {status}"
+        progress = job.get("progress") or {}
+        if status in ("queued", "running"):
+            done = progress.get("evaluations")
+            of = progress.get("max_evaluations")
+            count = f", {done} evaluations" + (f" of at most {of}" if of else "") if done is not None else ""
+            text += f" — {progress.get('stage', 'waiting for a worker')}{count}; press Refresh for news."
+        error = job.get("error")
+        if status == "failed" and error:
+            where = error.get("where") or "?"
+            text += f"\n\n⚠ failed while {html.escape(str(where))}: {html.escape(str(error.get('detail', '')))}"
+        return text
+
+    def _draw_objective(self) -> None:
+        if self.report is None or self.entry is None or self.entry.kind != "calibration":
+            return
+        paths = [p["path"] for p in self.report["parameters"]]
+        i = paths.index(self.parameter.value) if self.parameter.value in paths else 0
+        self._draw(self.first, self.first_caption, objective_chart(self.report, i))
+
+    def _draw(self, chart: charts.Chart, caption, spec: ChartSpec) -> None:
+        with self.session.atomic():
+            chart.draw(spec.columns, spec.series, title=spec.title, axes=spec.axes, scales=spec.scales,
+                       bands=spec.bands, legend=uplot.Legend(show=True, live=True), x_range=spec.x_range)  # fmt: skip
+        caption.content = _caption(spec.caption)
+
+    def _download_deck(self) -> None:
+        if self.deck and self.entry is not None:
+            self.session.download(f"update-{self.entry.id}.bdf", self.deck.encode())
