@@ -22,7 +22,7 @@ MEDIA_TYPES = {
     "parquet": "application/vnd.apache.parquet",
     "text": "text/plain; charset=utf-8",
     "hdf5": "application/x-hdf5",
-    "nastran": "text/plain; charset=utf-8",
+    "bdf": "text/plain; charset=utf-8",  # NASTRAN bulk data
 }
 IMMUTABLE = "public, max-age=31536000, immutable"
 

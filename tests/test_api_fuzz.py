@@ -21,7 +21,7 @@ import os
 
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, given, settings
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import content_type_conformance, status_code_conformance
 from service_support import api_client, http_study, upload_deck
@@ -81,3 +81,77 @@ def test_no_server_errors_and_documented_answers(case):
         headers={"X-API-Key": _STATE["key"]},
         checks=[not_a_server_error, status_code_conformance, content_type_conformance],
     )
+
+
+# --- the study axes, on a valid base -----------------------------------------------------------------------
+#
+# The OpenAPI fuzz above almost never reaches a study's axes: a generated StudySpec's ``base`` (a whole
+# RideSpec) is valid too rarely, and every other check answers first. Run for 100 random examples with
+# the issue's bug put back (an axis with "path": [] and no name: IndexError, 500), it did not find it.
+# So the axes are fuzzed here on the valid small study: ``grid`` and ``zip`` drawn by the shape of
+# AxisSpec (path a string or a list of strings, possibly empty; name or none; values any JSON, extra
+# keys now and then), paths mostly real ones of the ride spec. Every answer must be a 202 or a 422
+# problem document whose errors name a field (never ``body``: the document itself is valid JSON).
+
+
+def _leaf_paths(value, prefix: str = "") -> list[str]:
+    if not isinstance(value, dict):
+        return [prefix] if prefix else []
+    paths = [prefix] if prefix else []
+    for k, v in value.items():
+        paths += _leaf_paths(v, f"{prefix}.{k}" if prefix else k)
+    return paths
+
+
+def _axis_strategies():
+    from hypothesis import strategies as st
+    from study_support import small_study
+
+    from solver.study.spec import StudySpec, base_document
+
+    real = sorted(set(_leaf_paths(base_document(StudySpec.model_validate(small_study())))))
+    path_name = st.one_of(st.sampled_from(real), st.text(max_size=12), st.sampled_from(["", ".", "slippers.", "..x"]))
+    path = st.one_of(path_name, st.lists(path_name, max_size=3))
+    json_value = st.recursive(
+        st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8),
+        lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+        max_leaves=6,
+    )
+    axis = st.fixed_dictionaries(
+        {"path": path, "values": st.lists(json_value, max_size=4)},
+        optional={"name": st.none() | st.text(max_size=8), "extra": json_value},
+    )
+    return st.lists(axis, max_size=3), st.lists(st.lists(axis, max_size=3), max_size=2)
+
+
+_GRID, _ZIP = _axis_strategies()
+
+
+@pytest.fixture(scope="module")
+def axes_api(tmp_path_factory):
+    """The API with the deck uploaded, no limits of rate or quota (each example is a submission)."""
+    with api_client(tmp_path_factory.mktemp("axes") / "data", submit_rate=0, ride_quota=0) as (client, key, _):
+        yield client, {"X-API-Key": key, "Content-Type": "application/json"}, upload_deck(client, key)["ref"]
+
+
+@given(grid=_GRID, zipped=_ZIP)
+@settings(max_examples=4 * EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), derandomize=DERANDOMIZE)
+def test_study_axes_answer_202_or_a_422_naming_the_field(axes_api, grid, zipped):
+    import json
+
+    client, headers, ref = axes_api
+    doc = http_study(ref, realizations=1) | {"grid": grid, "zip": zipped}
+    r = client.post("/api/v1/studies", content=json.dumps(doc), headers=headers)  # NaN/Infinity as JSON allows
+    assert r.status_code in (202, 422), (r.status_code, r.text, doc["grid"], doc["zip"])
+    if r.status_code == 422:
+        assert r.headers["content-type"] == "application/problem+json"
+        fields = [e["field"] for e in r.json()["errors"]]
+        assert fields and "body" not in fields, r.text
+
+
+def test_an_empty_zip_group_is_a_422_naming_it(axes_api):
+    """Found by the axes fuzz: ``"zip": [[]]`` answered 500 (IndexError in solver.study.expand)."""
+    client, headers, ref = axes_api
+    r = client.post("/api/v1/studies", json=http_study(ref, realizations=1) | {"zip": [[]]}, headers=headers)
+    assert r.status_code == 422, r.text
+    assert [e["field"] for e in r.json()["errors"]] == ["zip.0"]

@@ -348,3 +348,32 @@ def test_cli_study_delete_cancel_deletes_a_live_study(api, monkeypatch):
     assert main(["study", "delete", str(job["id"]), "--cancel", "--out", str(archive.settings.data_dir)]) == 0
     assert client.get(f"/api/v1/jobs/{job['id']}").status_code == 404
     assert archive.list_runs().items == []
+
+
+# --- the loads format's one name -------------------------------------------------------------------------
+
+
+def test_loads_bulk_data_is_bdf_and_nastran_is_its_deprecated_alias(tmp_path):
+    """One name for NASTRAN bulk data, ``bdf``, as in ``sledyne export --format bdf`` and
+    ``POST /models?format=bdf`` (the loads were ``?format=nastran`` only); ``nastran`` still answers,
+    the same bytes and ETag, marked deprecated with its successor."""
+    with api_client(tmp_path / "data") as (client, key, _):
+        headers = {"X-API-Key": key}
+        job = submit(client, headers, http_study(upload_deck(client, key)["ref"], realizations=2)).json()
+        finish(client, job["id"])
+        url = f"/api/v1/studies/{job['id']}/cases/0/realizations/1/loads"
+        bdf = client.get(url, params={"format": "bdf"})
+        old = client.get(url, params={"format": "nastran"})
+        assert bdf.status_code == old.status_code == 200, (bdf.text, old.text)
+        assert bdf.content == old.content
+        assert bdf.content.count(b"FORCE*") > 0
+        assert bdf.headers["etag"] == old.headers["etag"]
+        assert "deprecation" not in bdf.headers
+        assert old.headers["deprecation"] == "true"
+        assert old.headers["link"].endswith('format=bdf>; rel="successor-version"')
+        assert client.get(url, headers={"Accept": "text/plain"}).content == bdf.content
+        assert problem(client.get(url, params={"format": "fem"}), 422)["errors"][0]["field"] == "format"
+        spec = client.get("/api/v1/openapi.json").json()
+        loads = spec["paths"]["/api/v1/studies/{study_id}/cases/{case}/realizations/{realization}/loads"]["get"]
+        (param,) = [p for p in loads["parameters"] if p["name"] == "format"]
+        assert "deprecated name of bdf" in param["description"]

@@ -236,32 +236,40 @@ def get_history(
     return immutable(request, tag, fmt, render)
 
 
-@router.get(f"{_REALIZATION}/loads", responses=_content("json", "nastran"))
+# The loads' NASTRAN bulk data is ``bdf``, as in ``sledyne export --format bdf`` and ``POST /models?format=bdf``;
+# ``nastran``, its name until issue 17, is still accepted, answered with a ``Deprecation`` header.
+LOADS_FORMATS = ("json", "bdf")
+DEPRECATED_FORMATS = {"nastran": "bdf"}
+
+
+@router.get(f"{_REALIZATION}/loads", responses=_content(*LOADS_FORMATS))
 def get_loads(
     request: Request,
     _: Reader,
     archive: ArchiveDep,
     at: At,
     format: Annotated[
-        Literal["json", "nastran"] | None, Query(description="nastran: FORCE bulk data, one set per slipper")
+        Literal["json", "bdf", "nastran"] | None,
+        Query(description="bdf: NASTRAN FORCE bulk data, one set per slipper (nastran: deprecated name of bdf)"),
     ] = None,
 ):
     """Inertial load cases (eq. 41) of one realization: for each slipper, at its peak force, the
     d'Alembert load on every mass point, the acceleration vector, and Table 3's strain energy. In the
     complete formulation each grid's load is its six basic components [Fx, Fy, Fz, Mx, My, Mz] and
-    ``total_load`` the resultant force [ΣFx, ΣFy, ΣFz]; the NASTRAN form has FORCE and MOMENT cards."""
-    fmt = choose(request, ("json", "nastran"), format)
+    ``total_load`` the resultant force [ΣFx, ΣFy, ΣFz]; the bulk data (``bdf``) has FORCE and MOMENT cards."""
+    deprecated = format in DEPRECATED_FORMATS
+    fmt = choose(request, LOADS_FORMATS, DEPRECATED_FORMATS.get(format, format))
     study_id, case, realization = at
     where = replay.locate(archive, study_id, case, realization)
     artifact = replay.inertial(archive, where)
     meta, a = replay.read_inertial(archive, artifact)
-    if fmt == "nastran" and (a["mass_grids"] < 0).any():
+    if fmt == "bdf" and (a["mass_grids"] < 0).any():
         raise conflict("No FE grids", "the study rides a modal model without FE grids: there is no bulk data to write")
 
     spatial = meta.get("formulation") == "complete"
 
     def render():
-        if fmt == "nastran":
+        if fmt == "bdf":
             if spatial:
                 from solver.ride.spatial.inertial import force_cards
             else:
@@ -298,7 +306,11 @@ def get_loads(
             {"study": study_id, "case": case, "realization": realization, "units": meta["units"], "slippers": slippers}
         )
 
-    return immutable(request, f"{artifact.content_hash}-{fmt}", fmt, render)
+    response = immutable(request, f"{artifact.content_hash}-{fmt}", fmt, render)
+    if deprecated:
+        response.headers["Deprecation"] = "true"  # RFC 9745
+        response.headers["Link"] = f'<{request.url.include_query_params(format="bdf")}>; rel="successor-version"'
+    return response
 
 
 @router.get(f"{_REALIZATION}/deformations", responses=_content("json"))

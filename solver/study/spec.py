@@ -63,7 +63,9 @@ class StudySpec(BaseModel):
     description: str = ""
     base: RideSpec = Field(description="the ride every case starts from")
     grid: list[AxisSpec] = Field(default_factory=list, description="axes combined as a cartesian product")
-    zip: list[list[AxisSpec]] = Field(default_factory=list, description="groups of axes that advance together")
+    zip: list[Annotated[list[AxisSpec], Field(min_length=1)]] = Field(
+        default_factory=list, description="groups of axes that advance together (each at least one axis)"
+    )
     realizations: Annotated[int, Field(ge=1, le=1_000_000)] = Field(1, description="rail realizations per case")
     seed: Annotated[int, Field(ge=0)] | None = Field(
         None, description="the study's entropy (drawn and recorded if omitted)"
