@@ -5,7 +5,10 @@
     sledyne apikey revoke PREFIX                 the sk_<prefix>_… part that ``list`` shows
 
 The keys live in the archive's database (``SLEDYNE_DATABASE_URL``, or the SQLite file in
-``--data``/``SLEDYNE_DATA_DIR``), so every API process that shares the archive knows them.
+``--data``/``SLEDYNE_DATA_DIR``), so every API process that shares the archive knows them — and
+only those: a key made against another archive is unknown to the server (401). ``create`` says
+which archive it wrote to, and warns when that archive was empty (no keys, models or studies):
+most likely not the one a server is using.
 """
 
 from __future__ import annotations
@@ -30,6 +33,30 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+_EMPTY_WARNING = (
+    "warning: this archive had no keys, models or studies: it is new. A server reads its keys from its own\n"
+    "archive, so if `sledyne serve` runs with another SLEDYNE_DATA_DIR or SLEDYNE_DATABASE_URL this key is\n"
+    "unknown there (401). Run `sledyne apikey create` with the server's settings (or --data DIR)."
+)
+
+
+def _where(settings) -> str:
+    """The archive's database, a URL's password hidden."""
+    from sqlalchemy.engine import make_url
+
+    return make_url(settings.database_url).render_as_string(hide_password=True)
+
+
+def _is_empty(archive) -> bool:
+    from api import keys
+
+    return (
+        not keys.list_keys(archive.engine)
+        and not archive.list_models(limit=1).items
+        and not (archive.list_studies(limit=1).items)
+    )
+
+
 def run(args) -> int:
     from pathlib import Path
 
@@ -39,13 +66,18 @@ def run(args) -> int:
 
     settings = ArchiveSettings(data_dir=Path(args.data)) if args.data else ArchiveSettings()
     with Archive.open(settings) as archive:
+        where = _where(settings)
         if args.action == "create":
+            empty = _is_empty(archive)
             try:
                 key, info = keys.create_key(archive.engine, args.owner, "read" if args.read_only else "write")
             except ValueError as exc:
                 raise UserError(str(exc)) from None
             print(key)
             print(f"key sk_{info.prefix}_… for {info.owner} ({info.scope}); it is not shown again", file=sys.stderr)
+            print(f"stored in the archive {where}", file=sys.stderr)
+            if empty:
+                print(_EMPTY_WARNING.format(where=where), file=sys.stderr)
         elif args.action == "list":
             for k in keys.list_keys(archive.engine):
                 state = f"revoked {k.revoked_at:%Y-%m-%d %H:%M}" if k.revoked_at else "active"

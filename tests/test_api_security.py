@@ -242,3 +242,29 @@ def test_hosts_and_origins_are_settings(tmp_path, monkeypatch):
         )
     monkeypatch.setenv("SLEDYNE_CORS_ORIGINS", "")
     assert ApiSettings(data_dir=tmp_path / "data").cors_origins == []
+
+
+# --- sledyne apikey create against a new archive ----------------------------------------------------------
+
+
+def test_apikey_create_warns_when_the_archive_is_new(tmp_path, monkeypatch, capsys):
+    """A key created against a fresh archive (another directory than the server's) landed there
+    silently; now ``create`` names the archive it wrote to and warns when it was empty."""
+    from cli.main import main
+
+    monkeypatch.delenv("SLEDYNE_DATABASE_URL", raising=False)
+    data = tmp_path / "elsewhere"
+    assert main(["apikey", "--data", str(data), "create", "alice"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("sk_")
+    assert f"stored in the archive sqlite:///{data}/archive.sqlite3" in err
+    assert "warning: this archive had no keys, models or studies" in err
+    assert "SLEDYNE_DATA_DIR or SLEDYNE_DATABASE_URL" in err
+    # The archive now has a key: the second key is made without the warning.
+    assert main(["apikey", "--data", str(data), "create", "bob"]) == 0
+    assert "warning" not in capsys.readouterr().err
+    # A served archive (its keys, a model): no warning either.
+    with api_client(tmp_path / "served") as (client, key, _):
+        upload_deck(client, key)
+    assert main(["apikey", "--data", str(tmp_path / "served"), "create", "carol"]) == 0
+    assert "warning" not in capsys.readouterr().err
