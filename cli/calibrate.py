@@ -2,8 +2,10 @@
 
 SPEC is a YAML or JSON document with ``ride`` (a ride spec with ``realizations: N``), ``parameters``
 (dotted spec paths with ``bounds``, optionally ``scale: log``), ``observations`` (``{quantity:
-peak_force | zdd | thetadd, slipper, value}``, model units) and optionally ``seed``, ``estimator``
-(``lognormal`` or ``kde``) and ``optimizer``. Every candidate rides the same rails (common random
+peak_force | zdd | thetadd | strain_energy, slipper, value}`` in model units, or ``{quantity: grms |
+srs, grid, band_hz | frequency_hz, value | record}`` in g) and optionally ``cases`` (named overrides
+of the ride, each observation naming its ``case``), ``seed``, ``estimator`` (``lognormal`` or
+``kde``), ``environment`` and ``optimizer``. Every candidate rides the same rails (common random
 numbers); prints the estimate, its profile-likelihood interval, each observation's percentile in the
 calibrated ensemble and their Kolmogorov–Smirnov test (docs/calibration.md).
 """
@@ -48,7 +50,8 @@ def run(args) -> int:
 
 def _print(r: dict) -> None:
     out = sys.stdout
-    out.write(f"calibration: {r['evaluations']} candidates × {r['realizations']} rides on common rails "
+    cases = f" × {len(r['cases'])} cases" if r["cases"][0]["name"] is not None else ""
+    out.write(f"calibration: {r['evaluations']} candidates × {r['realizations']} rides{cases} on common rails "
               f"(seed {r['seed']}), {r['elapsed_s']:.3g} s\n")  # fmt: skip
     out.write(f"estimator: {r['estimator']}\ninterval: {r['interval_method']}\n\n")
     for p in r["parameters"]:
@@ -58,10 +61,13 @@ def _print(r: dict) -> None:
         out.write(f"{p['path']:<24} estimate {p['estimate']:.6g}   interval [{lo}, {hi}]   "
                   f"(spec's value {p['initial']:.6g}, bounds {p['bounds']})\n")  # fmt: skip
     out.write(f"log L = {r['log_likelihood']:.6g}\n\n")
-    out.write(f"{'observation':<22}{'value':>12}{'ens. P5':>12}{'median':>12}{'P95':>12}{'percentile':>12}\n")
+    out.write(f"{'observation':<30}{'value':>12}{'ens. P5':>12}{'median':>12}{'P95':>12}{'percentile':>12}\n")
     for o in r["observations"]:
-        name = f"{o['quantity']} {o['slipper']}"
-        out.write(f"{name:<22}{o['value']:>12.5g}{o['ensemble_p5']:>12.5g}{o['ensemble_median']:>12.5g}"
+        name = f"{o['quantity']} {o['slipper'] if o['slipper'] is not None else o['grid']}"
+        name += f" @{o['frequency_hz']:g} Hz" if "frequency_hz" in o else ""
+        name += f" [{o['band_hz'][0]:g}, {o['band_hz'][1]:g}] Hz" if "band_hz" in o else ""
+        name += f" ({o['case']})" if o["case"] is not None else ""
+        out.write(f"{name:<30}{o['value']:>12.5g}{o['ensemble_p5']:>12.5g}{o['ensemble_median']:>12.5g}"
                   f"{o['ensemble_p95']:>12.5g}{100 * o['percentile']:>11.1f}%\n")  # fmt: skip
     u = r["uniformity"]
     out.write(f"\n{u['test']}: D = {u['statistic']:.3g}, p = {u['p_value']:.3g} (n = {u['n']}; {u['caveat']})\n")
