@@ -35,8 +35,11 @@ def computed(archive: Archive, kind: str, document: dict, name: str) -> int:
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory):
+    return build_jobs(tmp_path_factory.mktemp("calibration-archive"))
+
+
+def build_jobs(data: Path) -> Path:
     """An archive with one calibration (V_max of a synthetic sled, four observations) and one update."""
-    data = tmp_path_factory.mktemp("calibration-archive")
     archive = Archive.open(ArchiveSettings(data_dir=data))
     try:
         sled = archive.put_model(thesis_like_sled().model_dump_json(), "json", title="synthetic sled")
@@ -93,8 +96,9 @@ def test_the_objective_and_the_observations_are_the_reports(panel):
         assert (profile[k - 1] - threshold[k]) * (profile[k + 1] - threshold[k]) <= 0
     ranks = panel.second.handle
     xs, p95, p5, median, observed = (np.asarray(c) for c in ranks.data)
-    assert list(xs) == [0.0, 1.0, 2.0, 3.0]
-    assert list(observed) == [100 * o["percentile"] for o in report["observations"]]
+    shown = ranks.series[4]["points"]["filter"]
+    assert [xs[k] for k in shown] == [0.0, 1.0, 2.0, 3.0]
+    assert [observed[k] for k in shown] == [100 * o["percentile"] for o in report["observations"]]
     assert set(p5) == {5.0} and set(p95) == {95.0} and set(median) == {50.0}
     assert ranks.axes[0]["values"] == ("zdd F1", "zdd A2", "peak_force F1", "peak_force A2")
     assert f"{report['uniformity']['p_value']:.4g}" in panel.second_caption.content
@@ -138,7 +142,7 @@ def test_the_tab_in_a_browser(data_dir, tmp_path):
                     [(chart.root.querySelector('.u-title') || {}).textContent || '', chart.data[0].length])"""
             )
             drawn = dict(titles)
-            assert drawn["Observations on the calibrated distributions"] == 4
+            assert drawn["Observations on the calibrated distributions"] == 4 + 2  # the band's ends
             assert drawn["Objective against profile.vmax"] >= 5
             out = Path(os.environ.get("SLEDYNE_SCREENSHOT_DIR", tmp_path))
             page.screenshot(path=str(out / "calibration-tab.png"), full_page=True)

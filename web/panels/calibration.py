@@ -147,12 +147,20 @@ def objective_chart(report: dict, i: int) -> ChartSpec:
               charts.line(f"threshold log L_max − {iv.get('threshold', 3.84) / 2:.2f}", "#555555", dash=(6, 4)),
               estimate, ends]  # fmt: skip
     lowest = max(float(ys.min()), top - BELOW_MAX)
-    scales = charts.scales(x_log=log)
+    # x: the evaluated points within BELOW_MAX of the maximum and one more on each side (a log axis
+    # left to itself would round out to whole decades); y: down to BELOW_MAX below the maximum.
+    near = np.flatnonzero(ys >= top - BELOW_MAX)
+    x_lo, x_hi = xs[max(near[0] - 1, 0)], xs[min(near[-1] + 1, xs.size - 1)]
+    scales = charts.scales()
+    scales["x"] = uplot.Scale(time=False, auto=False, range=(float(x_lo), float(x_hi)), **({"distr": 3} if log else {}))
     scales["y"] = uplot.Scale(auto=False, range=(lowest - 0.5, top + 0.05 * (top - lowest) + 0.5))
     clipped = float(ys.min()) < top - BELOW_MAX
     y_size = charts.y_axis_size(np.array([lowest, top]))
     axes = charts.axes(name, "log-likelihood", y_size=y_size)
     axes[0]["space"] = charts.x_space(xs)
+    if log:  # uPlot labels a log axis at whole decades only: label 1-2-5 steps inside the range
+        ticks = log_ticks(float(x_lo), float(x_hi))
+        axes[0]["splits"], axes[0]["values"] = tuple(ticks), tuple(f"{t:g}" for t in ticks)
     open_ends = [e for e in ("low", "high") if iv.get(f"{e}_at_bound")]
     caption = (
         f"<b>{html.escape(name)}</b>: log L over {x.size} evaluated points ({'log' if log else 'linear'} axis). "
@@ -161,9 +169,20 @@ def objective_chart(report: dict, i: int) -> ChartSpec:
         + (f" The {' and '.join(open_ends)} end is at a bound: the interval is open there." if open_ends else "")
         + ("" if iv.get("contiguous", True) else " ⚠ The profile is rough: points outside the threshold lie inside "
            "the interval (its hull is reported); a larger ensemble smooths it.")
-        + (f" Points more than {BELOW_MAX:g} below the maximum are off the chart." if clipped else "")
+        + (f" Shown: the points within {BELOW_MAX:g} of the maximum (drag to zoom); the profile goes on to the "
+           f"bounds [{_fmt(p['bounds'][0])}, {_fmt(p['bounds'][1])}]." if clipped else "")
     )  # fmt: skip
     return ChartSpec(columns, series, axes, scales, f"Objective against {name}", caption)
+
+
+def log_ticks(lo: float, hi: float) -> list[float]:
+    """Ticks 1, 2, 5 × 10^k inside [lo, hi] (every digit when that gives fewer than three)."""
+    decades = range(int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi))) + 1)
+    for digits in ((1, 2, 5), tuple(range(1, 10))):
+        ticks = [float(f"{d}e{k}") for k in decades for d in digits if lo <= float(f"{d}e{k}") <= hi]
+        if len(ticks) >= 3:
+            return ticks
+    return ticks
 
 
 def observation_label(o: dict) -> str:
@@ -178,20 +197,23 @@ def percentile_chart(report: dict) -> ChartSpec:
     ensemble's 5–95 % band and its median (one category per observation)."""
     obs = report["observations"]
     n = len(obs)
-    xs = np.arange(n, dtype=float)
+    # The categories at 0 … n−1, and the band carried out to the plot's edges (half a step beyond).
+    xs = np.concatenate([[-0.5], np.arange(n, dtype=float), [n - 0.5]])
     ranks = np.array([100.0 * float(o["percentile"]) for o in obs])
+    ranks = np.concatenate([ranks[:1], ranks, ranks[-1:]])
     observed = charts.dots("observation's percentile in the ensemble", "#d62728", size=10.0)
+    observed["points"]["filter"] = tuple(range(1, n + 1))
     series = [charts.x_series("observation"), charts.line("ensemble P95", "#1f77b4", width=0.75, dash=(3, 3)),
               charts.line("ensemble P5", "#1f77b4", width=0.75, dash=(3, 3)),
               charts.line("ensemble median", "#1f77b4", width=1.0), observed]  # fmt: skip
-    columns = [xs, np.full(n, BAND[1]), np.full(n, BAND[0]), np.full(n, 50.0), ranks]
+    columns = [xs, np.full(n + 2, BAND[1]), np.full(n + 2, BAND[0]), np.full(n + 2, 50.0), ranks]
     labels = [observation_label(o) for o in obs]
     scales = charts.scales()
-    scales["y"] = uplot.Scale(auto=False, range=(0.0, 100.0))
-    axes = charts.axes("observation", "percentile in the calibrated ensemble [%]", y_size=50,
+    scales["y"] = uplot.Scale(auto=False, range=(-4.0, 104.0))  # a rank of 0 or 100 % stays in sight
+    axes = charts.axes("observation", "percentile [%]", y_size=50,
                        x_axis=charts.categorical_axis("observation", labels))  # fmt: skip
     u = report.get("uniformity") or {}
-    inside = sum(BAND[0] <= r <= BAND[1] for r in ranks)
+    inside = sum(BAND[0] <= r <= BAND[1] for r in ranks[1:-1])
     caption = (
         f"Each observation placed on the calibrated ensemble's distribution of its quantity "
         f"({report.get('realizations')} rides per candidate): its percentile rank (mid-rank). Shaded: the "
@@ -213,7 +235,7 @@ def frequency_chart(report: dict) -> ChartSpec:
     modes = report["modes"]
     xs = np.arange(len(modes), dtype=float)
     columns = [xs] + [np.array([float(m[k]) for m in modes]) for k in ("target_hz", "initial_hz", "final_hz")]
-    series = [charts.x_series("target"), charts.dots("target", "#000000", size=11.0),
+    series = [charts.x_series("target → paired mode"), charts.dots("target frequency", "#000000", size=11.0),
               charts.dots("initial model", "#7f7f7f", size=8.0), charts.dots("updated model", "#d62728", size=8.0)]  # fmt: skip
     labels = [target_label(m, k) for k, m in enumerate(modes)]
     axes = charts.axes("target", "frequency [Hz]", y_size=charts.y_axis_size(*columns[1:]),
@@ -238,7 +260,7 @@ def mac_chart(report: dict) -> ChartSpec | None:
     xs = np.arange(len(shaped), dtype=float)
     columns = [xs, np.array([float(m["mac_initial"]) for _, m in shaped]),
                np.array([float(m["mac_final"]) for _, m in shaped])]  # fmt: skip
-    series = [charts.x_series("target"), charts.dots("MAC, initial model", "#7f7f7f", size=8.0),
+    series = [charts.x_series("target → paired mode"), charts.dots("MAC, initial model", "#7f7f7f", size=8.0),
               charts.dots("MAC, updated model", "#d62728", size=8.0)]  # fmt: skip
     scales = charts.scales()
     scales["y"] = uplot.Scale(auto=False, range=(0.0, 1.02))
