@@ -14,6 +14,12 @@ Prints:
 - with ``--profile``: the top of cProfile's cumulative listing of those evaluations.
 
 ``--json``: the last line is one JSON object with ``seconds``, ``rides_per_s`` and the breakdown.
+
+``--coverage N [--same-ride] [--rides R]``: instead, the coverage study of docs/calibration.md's
+Verification over N seeds (``solver.ride.calibrate_coverage``; the test's setting, larger): V_max = 0.08
+on the thesis-like synthetic sled, four slippers' peak forces and |z̈| (8 observations) from independent
+rides, or all from one ride with ``--same-ride``; prints the count of covering 95 % intervals and the
+binomial P(X ≤ count) under 95 %.
 """
 
 from __future__ import annotations
@@ -45,7 +51,11 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=None, help="ensemble threads (default: all cores)")
     ap.add_argument("--profile", action="store_true", help="cProfile the candidates' evaluations")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--coverage", type=int, default=0, metavar="N", help="the coverage study over N seeds instead")
+    ap.add_argument("--same-ride", action="store_true", help="coverage: every observation from one ride")
     a = ap.parse_args()
+    if a.coverage:
+        return coverage(a)
     doc = yaml.safe_load(SPEC.read_text())
     doc["ride"]["realizations"] = a.rides
     doc.pop("cases", None)
@@ -88,13 +98,39 @@ def main() -> None:
     print(f"setup {setup:.2f} s; first evaluation (kernel load, model) {first:.2f} s")
     print(f"{a.candidates} candidates × {a.rides} rides: {seconds:.2f} s ({seconds / a.candidates:.3f} s a candidate, "
           f"{rides / seconds:.0f} rides/s, {out['threads']} threads, load average {out['load_average']:.2f})")  # fmt: skip
-    print(f"CPU time {cpu:.2f} s over all threads: on {threads} idle cores about {cpu / threads:.1f} s (wall time "
-          "above includes waiting for the cores other processes hold)")
+    print(
+        f"CPU time {cpu:.2f} s over all threads: on {threads} idle cores about {cpu / threads:.1f} s (wall time "
+        "above includes waiting for the cores other processes hold)"
+    )
     print("where the time went: " + ", ".join(f"{k} {v:.2f} s" for k, v in cal.timers.items()))
     if prof:
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
     if a.json:
         print(json.dumps(out))
+
+
+def coverage(a) -> None:
+    import tempfile
+
+    from solver.ride.calibrate_coverage import coverage_study
+    from solver.ride.synthetic import thesis_like_sled
+
+    d = Path(tempfile.mkdtemp())
+    (d / "sled.json").write_text(thesis_like_sled().model_dump_json())
+    rides = a.rides if a.rides != 500 else 64
+    ride = {"modal_model": "sled.json", "slippers": {"stiffness": 9.6e5, "gap": 0.125}, "velocity": 24000.0,
+            "duration": 0.2, "profile": {"kind": "montecarlo", "vmax": 0.08}, "realizations": rides}  # fmt: skip
+    templates = [{"quantity": q, "slipper": s} for q in ("peak_force", "zdd") for s in ("F1", "F2", "A1", "A2")]
+    t0 = time.perf_counter()
+    r = coverage_study(ride, d, parameter={"path": "profile.vmax", "bounds": [0.02, 0.3], "scale": "log"},
+                       truth=0.08, templates=templates, seeds=range(a.coverage),
+                       optimizer={"profile_points": 9, "xatol": 0.005}, threads=a.threads, same_ride=a.same_ride)  # fmt: skip
+    widths = [t["high"] / t["low"] for t in r["trials"]]
+    print(f"coverage: {r['covered']} of {r['n']} intervals contain V_max = 0.08 ({100 * r['coverage']:.0f} %), "
+          f"observations {r['observations']}, {rides} rides an ensemble; P(X ≤ {r['covered']} | 95 %) = "
+          f"{r['binomial_p']:.3g}; median high/low {np.median(widths):.3f}; {time.perf_counter() - t0:.1f} s")  # fmt: skip
+    if a.json:
+        print(json.dumps(r))
 
 
 if __name__ == "__main__":

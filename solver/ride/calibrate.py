@@ -1,15 +1,19 @@
 """Ride calibration (docs/calibration.md): infer ride inputs nobody measured (V_max, slipper stiffness,
-damping, the gap) from peaks observed on single rides.
+damping, the gap) from values observed on single rides.
 
-A ``CalibrationSpec`` holds a ride spec (an ensemble: ``realizations: N``), the parameters to infer
-(dotted paths into that spec, with bounds) and the observations. Every candidate rides the same
-ensemble on common random numbers — the seed is fixed, so every candidate rides the same rail
-realizations (checked on every evaluation) — and scores the observations by
-log L = Σ_obs log f̂_obs(y_obs), f̂ the density of that quantity over the ensemble
-(``solver.ride.calibrate_stats``), the observations taken as independent. One parameter: a bounded
-scalar search (Brent); several: differential evolution with the seed. The interval is the profile
-likelihood's (2·Δlog L ≤ 3.84 on a grid over the bounds, the other parameters re-optimized at each
-point).
+A ``CalibrationSpec`` holds a ride spec (an ensemble: ``realizations: N``), optionally ride cases
+(named overrides of it: the thesis's three stiffnesses), the parameters to infer (dotted paths into
+the ride spec, with bounds) and the observations (``solver.ride.calibrate_observe``: a slipper's
+peak force, z̈, θ̈, strain energy; a grid's g rms or SRS, given or from a test record), each on a
+case. Every candidate rides every case's ensemble on common random numbers — the seed is fixed, so
+every candidate and every case rides the same rail realizations (checked on every evaluation) — and
+scores the observations by log L = Σ_obs log f̂_obs(y_obs), f̂ the density of that quantity over its
+case's ensemble (``solver.ride.calibrate_stats``), the observations taken as independent. One
+parameter: a bounded scalar search (Brent); several: differential evolution with the seed. The
+interval is the profile likelihood's (2·Δlog L ≤ 3.84 on a grid over the bounds, the other
+parameters re-optimized at each point).
+
+``calibrate(spec_dict, base_dir, threads=, progress=)`` is the entry point of the CLI and the API.
 """
 
 from __future__ import annotations
