@@ -19,6 +19,7 @@ processes (SQLite's write lock, a PostgreSQL advisory lock), so every process ma
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 from alembic import command
@@ -30,6 +31,11 @@ from sqlalchemy.engine import make_url
 
 MIGRATIONS = Path(__file__).parent / "migrations"
 WRITE = {"archive_write": True}  # execution option: this connection's transactions write
+# Alembic runs a migration through module-level state (``alembic.context``), so two threads of one
+# process migrating at once trip over each other (a worker's two recovery threads open their archives
+# together: "'NoneType' object has no attribute 'run_migrations'", KeyError 'script'). Between
+# processes the database's own lock serializes them; within one, this lock does.
+_UPGRADING = threading.Lock()
 
 
 def normalize_url(url: str) -> str:
@@ -82,7 +88,7 @@ def upgrade(url_or_engine: str | Engine, revision: str = "head") -> None:
     """Bring the database schema to ``revision`` (idempotent; safe from several processes at once)."""
     engine = url_or_engine if isinstance(url_or_engine, Engine) else make_engine(url_or_engine)
     config = alembic_config(engine.url.render_as_string(hide_password=False))
-    with engine.execution_options(**WRITE).connect() as connection:
+    with _UPGRADING, engine.execution_options(**WRITE).connect() as connection:
         config.attributes["connection"] = connection
         command.upgrade(config, revision)
     if engine is not url_or_engine:

@@ -1,9 +1,13 @@
 """Load on the HTTP API and throughput through the queue, against the CLI path.
 
     .venv/bin/python bench/api.py [--clients 50] [--client-processes 5] [--seconds 30] [--workers 1] [--rides 600]
+                                  [--database sqlite|postgresql|postgresql://…] [--load-only]
 
 Starts its own stack on this machine (redis-server on a free port, ``sledyne serve`` with one
-uvicorn process, ``sledyne worker`` processes, a fresh archive in a temporary directory), then:
+uvicorn process, ``sledyne worker`` processes, a fresh archive in a temporary directory: its
+metadata in SQLite, or with ``--database postgresql`` in a fresh schema of the local PostgreSQL server
+(``postgresql://postgres@127.0.0.1:5432/postgres``, or the server and database of a URL given
+instead), dropped afterwards), then:
 
 1. **Load**: ``--clients`` concurrent clients, each submitting a small study (the bundled sled, a
    few short rides; a distinct name per submission, so each is a new study) and polling its job
@@ -62,8 +66,40 @@ def study(model: str, name: str, *, realizations: int, chunk: int, duration: flo
     }
 
 
+LOCAL_POSTGRES = "postgresql://postgres@127.0.0.1:5432/postgres"
+
+
+class PostgresSchema:
+    """A fresh schema in the database of ``url`` for one bench run (its tables made by the archive's
+    migrations when the API opens it), dropped at the end: the bench never touches other schemas."""
+
+    def __init__(self, url: str):
+        import secrets
+
+        import psycopg
+
+        self.admin = url.replace("postgresql+psycopg://", "postgresql://", 1)
+        self.name = f"sledyne_bench_{secrets.token_hex(4)}"
+        with psycopg.connect(self.admin, autocommit=True) as conn:
+            conn.execute(f"CREATE SCHEMA {self.name}")
+        self.url = f"{self.admin}{'&' if '?' in self.admin else '?'}options=-csearch_path%3D{self.name}"
+
+    def drop(self) -> None:
+        import psycopg
+
+        with psycopg.connect(self.admin, autocommit=True) as conn:
+            conn.execute(f"DROP SCHEMA IF EXISTS {self.name} CASCADE")
+
+
 class Stack:
-    def __init__(self, tmp: Path, workers: int, api_workers: int = 1, worker_nice: int = DEFAULT_NICE):
+    def __init__(
+        self,
+        tmp: Path,
+        workers: int,
+        api_workers: int = 1,
+        worker_nice: int = DEFAULT_NICE,
+        database_url: str | None = None,
+    ):
         self.tmp, self.procs = tmp, []
         self.redis_port, self.api_port = free_port(), free_port()
         self.env = {k: v for k, v in os.environ.items() if not k.startswith("SLEDYNE_")}
@@ -72,6 +108,8 @@ class Stack:
             SLEDYNE_BROKER_URL=f"redis://127.0.0.1:{self.redis_port}/0",
             PYTHONPATH=str(ROOT),
         )
+        if database_url:
+            self.env["SLEDYNE_DATABASE_URL"] = database_url
         self._start([shutil.which("redis-server"), "--port", str(self.redis_port), "--bind", "127.0.0.1", "--save", "",
                      "--appendonly", "no"])  # fmt: skip
         self._start(
@@ -268,16 +306,30 @@ def main(argv=None) -> int:
     p.add_argument("--rides", type=int, default=1200, help="rides of the throughput study (2 cases)")
     p.add_argument("--duration", type=float, default=0.5, help="ride duration of the throughput study, s")
     p.add_argument("--chunk", type=int, default=100, help="realizations per chunk of the throughput study")
+    p.add_argument(
+        "--database",
+        default="sqlite",
+        help="the archive's metadata: sqlite (default), postgresql (a fresh schema on the local server) or a "
+        "postgresql:// URL (a fresh schema in its database)",
+    )
+    p.add_argument("--load-only", action="store_true", help="the load phase only (no throughput study)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
+    if args.database not in ("sqlite", "postgresql") and not args.database.startswith(("postgresql", "postgres://")):
+        p.error(f"--database {args.database!r}: sqlite, postgresql or a postgresql:// URL")
     if shutil.which("redis-server") is None:
         raise SystemExit("bench/api.py needs redis-server (apt-get install redis-server)")
 
     import httpx
 
     tmp = Path(tempfile.mkdtemp(prefix="sledyne-bench-api-"))
-    stack = Stack(tmp, args.workers, args.api_workers, args.worker_nice)
+    schema = None
+    if args.database != "sqlite":
+        schema = PostgresSchema(LOCAL_POSTGRES if args.database == "postgresql" else args.database)
+    stack = Stack(tmp, args.workers, args.api_workers, args.worker_nice, schema.url if schema else None)
     out: dict = {
+        "database": "sqlite" if schema is None else "postgresql",
+        "load_average": os.getloadavg(),
         "clients": args.clients,
         "workers": args.workers,
         "api_workers": args.api_workers,
@@ -321,6 +373,9 @@ def main(argv=None) -> int:
             "rides_done": result["rides"],
             "errors": result["errors"],
         }
+        out["load_average_after"] = os.getloadavg()
+        if args.load_only:
+            return report(args, out)
 
         rides_per_case = args.rides // 2
         doc = study(model, "throughput", realizations=rides_per_case, chunk=args.chunk, duration=args.duration)
@@ -361,18 +416,25 @@ def main(argv=None) -> int:
         }
     finally:
         stack.stop()
+        if schema is not None:
+            schema.drop()
         if os.environ.get("SLEDYNE_BENCH_KEEP"):
             print(f"logs kept in {tmp}", file=sys.stderr)
         else:
             shutil.rmtree(tmp, ignore_errors=True)
+    return report(args, out)
 
+
+def report(args, out: dict) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     ld = out["load"]
     print(
         f"load: {args.clients} clients ({args.client_processes} processes) polling every {args.poll:g} s for "
-        f"{ld['seconds']:.1f} s; {args.api_workers} API and {args.workers} worker process(es) (nice {args.worker_nice}), {out['cpus']} CPUs"
+        f"{ld['seconds']:.1f} s; {args.api_workers} API and {args.workers} worker process(es) (nice {args.worker_nice}), "
+        f"{out['cpus']} CPUs, {out['database']}; load average {out['load_average'][0]:.2f} before, "
+        f"{out['load_average_after'][0]:.2f} after"
     )
     for name in ("submit", "status"):
         c = ld[name]
@@ -382,6 +444,8 @@ def main(argv=None) -> int:
     print(
         f"  jobs finished {ld['jobs_finished']} ({ld['jobs_succeeded']} succeeded), {ld['rides_done']} rides, {ld['errors']} errors"
     )
+    if "queue" not in out:
+        return 0
     for name in ("queue", "cli"):
         r = out[name]
         print(
