@@ -113,9 +113,35 @@ def pending_rides(archive: Archive, study: StudyRecord) -> int:
     return max(0, total_rides(study) - state.done)
 
 
+def _ridden_of_live_studies(owner: str | None):
+    """Per live study of the owner, the realizations its succeeded chunks have ridden (the ``done`` of
+    a status poll): one grouped query for them all."""
+    from sqlalchemy import func, select
+
+    from archive.fairness import LIVE_STUDY
+    from archive.records import RunStatus
+    from archive.tables import Run, Study, StudyRunLink
+
+    who = Study.owner.is_(None) if owner is None else Study.owner == owner
+    return (
+        select(StudyRunLink.study_id, func.sum(Run.summary["realizations"].as_integer()))
+        .join(Run, Run.id == StudyRunLink.run_id)
+        .join(Study, Study.id == StudyRunLink.study_id)
+        .where(who, Study.status.in_(LIVE_STUDY), Run.status == RunStatus.SUCCEEDED.value)
+        .group_by(StudyRunLink.study_id)
+    )
+
+
 def owner_usage(archive: Archive, owner: str) -> int:
-    """The rides the owner has queued or running: those not yet ridden of its live studies."""
-    return sum(pending_rides(archive, study) for study in archive.live_studies_of(owner))
+    """The rides the owner has queued or running: those not yet ridden of its live studies. Two
+    queries whatever their number (a poll's read per study made a submission's cost grow with the
+    owner's queue: 50 live studies were 150 queries)."""
+    studies = archive.live_studies_of(owner)
+    if not studies:
+        return 0
+    with archive.engine.connect() as c:
+        ridden = {study_id: int(n or 0) for study_id, n in c.execute(_ridden_of_live_studies(owner))}
+    return sum(max(0, total_rides(study) - ridden.get(study.id, 0)) for study in studies)
 
 
 def check_ride_quota(archive: Archive, settings: ApiSettings, owner: str, requested: int) -> None:

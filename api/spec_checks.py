@@ -17,6 +17,7 @@ is a 422 naming the field (the axis, when an axis sets it) and the limit.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -258,7 +259,7 @@ def _analyse(ride: RideSpec) -> Sled:
             if grid not in model.grid_index:
                 raise _SledError(f"slippers.grids.{name}", f"grid {grid} is not in the model (slipper {name})")
         complete = ride.resolved_formulation == "complete"
-        _check_mode_capacity(ride, model, grids, complete)
+        _check_mode_capacity(ride, grids, complete)
         if complete:
             from solver.ride.spatial.prepare import spatial_sled
 
@@ -284,11 +285,24 @@ def _structural_model(path: str):
     return _model(str(p.resolve()), p.stat().st_mtime_ns)
 
 
-def _check_mode_capacity(ride: RideSpec, model, grids: dict[str, int], complete: bool) -> None:
-    """More modes than the sled has free, massive degrees of freedom on its slippers is an error
-    the eigensolver reports obscurely (ARPACK -9999); name the field instead."""
+@functools.lru_cache(maxsize=64)
+def _mass_capacity(path: str, mtime_ns: int, held: tuple[tuple[int, str], ...]) -> int:
+    """Free degrees of freedom with mass of the model (file and version) held at ``held``'s grids.
+    Cached: it is the same answer for every case and every submission on the same archived model, and
+    assembling the model for it was most of a submission's time (70 of 110 ms a case on 2 cores)."""
     from solver.fe.assembly import assemble
     from solver.fe.constraints import build_constraints
+
+    model = _structural_model(path)
+    system = assemble(model)
+    cons = build_constraints(model, system.K, system.M, spc_set=model.case.spc, extra=dict(held))
+    mass = cons.reduce(system.M)
+    return min(mass.shape[0], int(np.count_nonzero(mass.diagonal() > 0)))
+
+
+def _check_mode_capacity(ride: RideSpec, grids: dict[str, int], complete: bool) -> None:
+    """More modes than the sled has free, massive degrees of freedom on its slippers is an error
+    the eigensolver reports obscurely (ARPACK -9999); name the field instead."""
     from solver.fe.modal_model import slipper_constraints
 
     if complete:
@@ -301,10 +315,8 @@ def _check_mode_capacity(ride: RideSpec, model, grids: dict[str, int], complete:
     else:
         held, asked = slipper_constraints(grids), _requested_modes(ride) or 6
         wanted, extra = asked, ""
-    system = assemble(model)
-    cons = build_constraints(model, system.K, system.M, spc_set=model.case.spc, extra=held)
-    mass = cons.reduce(system.M)
-    capacity = min(mass.shape[0], int(np.count_nonzero(mass.diagonal() > 0)))
+    p = Path(ride.model)
+    capacity = _mass_capacity(str(p.resolve()), p.stat().st_mtime_ns, tuple(sorted(held.items())))
     if wanted >= capacity:
         raise _SledError("modes", f"{asked} modes asked for{extra}, but the model held at its slippers has "
                          f"{capacity} free degrees of freedom with mass: ask for fewer than {capacity - wanted + asked}")  # fmt: skip

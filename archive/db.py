@@ -50,8 +50,7 @@ def make_engine(url: str, *, sqlite_busy_timeout_s: float = 60.0) -> Engine:
     url = normalize_url(url)
     parsed = make_url(url)
     if parsed.get_backend_name() != "sqlite":
-        # pool_pre_ping: a worker idle for hours finds its connection dropped by the server otherwise.
-        return create_engine(url, pool_pre_ping=True)
+        return _server_engine(url)
 
     if parsed.database and parsed.database != ":memory:":
         Path(parsed.database).parent.mkdir(parents=True, exist_ok=True)
@@ -73,6 +72,44 @@ def make_engine(url: str, *, sqlite_busy_timeout_s: float = 60.0) -> Engine:
     def _begin(connection):
         immediate = connection.get_execution_options().get("archive_write", False)
         connection.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
+
+    return engine
+
+
+# A pooled connection idle longer than this is pinged before use (see _server_engine).
+PING_IDLE_AFTER_S = 10.0
+
+
+def _server_engine(url: str) -> Engine:
+    """A database server's engine whose pooled connections are checked before use only when they
+    have been idle: a worker idle for hours finds its connection dropped by the server (or a
+    firewall) otherwise, and a server restart leaves every pooled connection dead. SQLAlchemy's
+    ``pool_pre_ping`` pings at every checkout — a round trip of 13 in a submission's 60 and 3 of a
+    status poll's 14 on PostgreSQL — though a connection back in the pool milliseconds ago is as good
+    as it was; here one that was used within ``PING_IDLE_AFTER_S`` is trusted. (A connection broken
+    within that window fails its statement, and SQLAlchemy then discards the whole pool, as it would
+    have done after a failed ping.)"""
+    import time
+
+    from sqlalchemy import exc
+
+    engine = create_engine(url)
+
+    @event.listens_for(engine, "checkin")
+    def _returned(_dbapi_connection, record):
+        record.info["idle_since"] = time.monotonic()
+
+    @event.listens_for(engine, "checkout")
+    def _check(dbapi_connection, record, _proxy):
+        idle_since = record.info.get("idle_since")
+        if idle_since is None or time.monotonic() - idle_since < PING_IDLE_AFTER_S:
+            return  # new, or in use a moment ago
+        try:
+            with dbapi_connection.cursor() as cursor:
+                cursor.execute("SELECT 1")
+            dbapi_connection.rollback()
+        except Exception as error:  # the driver's OperationalError or whatever a dead socket raises
+            raise exc.DisconnectionError(str(error)) from error  # the pool retries on a new connection
 
     return engine
 
