@@ -251,3 +251,51 @@ def test_a_failure_says_where_and_why(api):
     assert "traceback" in mine["error"]
     theirs = client.get(f"/api/v1/updates/{job['id']}", headers=bob).json()
     assert "traceback" not in theirs["error"] and "3 targets" in theirs["error"]["detail"]
+
+
+@pytest.mark.integration
+def test_a_sigkilled_celery_worker_s_job_is_redone_by_another(tmp_path):
+    """Real redis-server and Celery worker processes: the first worker is SIGKILLed while it computes
+    an update; the recovery pass of a second worker (heartbeat stale after 3 s) queues and publishes
+    it again, and the second computes it: attempt 2, converged, and the report of an undisturbed run."""
+    from service_support import Processes, RedisServer, free_port, redis_or_skip, service_env, wait_for
+
+    from api.queue import make_client
+    from archive.inference import dispatch
+    from archive.inference_run import report_text, structural_model
+    from archive.settings import QueueSettings
+    from archive.store import Archive
+    from solver.fe.update import UpdateSpec, update_model
+
+    redis_or_skip()
+    redis = RedisServer(free_port())
+    redis.start()
+    processes = Processes(tmp_path)
+    data, queue = tmp_path / "data", f"test-{free_port()}"
+    settings = QueueSettings(data_dir=data, broker_url=redis.url, queue=queue)
+    archive = Archive.open(settings)
+    try:
+        jobs = InferenceJobs(archive)
+        ref = "archive:" + archive.put_model(DECK.read_text(), "bdf", title=DECK.name).content_hash
+        targets = yaml.safe_load(
+            (DECK.parent / "update_thesis_targets.yaml").read_text()
+        )  # 4 parameters, ~30 evaluations
+        job, _ = jobs.create("update", {"model": ref, "targets": targets}, owner="alice")
+        assert dispatch(make_client(settings), job)
+        processes.worker("doomed", service_env(data, redis.url, queue))
+        wait_for(lambda: (jobs.get(job.id).progress or {}).get("evaluations"), 120, "the first worker to compute")
+        processes.kill("doomed")  # SIGKILL to the worker and its pool child, mid-update
+        assert jobs.get(job.id).status == "running"
+        processes.worker("rescuer", service_env(data, redis.url, queue))
+        try:
+            done = wait_for(lambda: (j := jobs.get(job.id)).status in ("succeeded", "failed") and j, 300, "the job")
+        except AssertionError:
+            raise AssertionError(f"{jobs.get(job.id)}\n{processes.log('rescuer')[-3000:]}") from None
+        assert done.status == "succeeded", (done.error, processes.log("rescuer")[-3000:])
+        assert done.attempt == 2 and done.worker.split(":")[0] and done.error is None
+        undisturbed = update_model(structural_model(archive, ref), UpdateSpec.model_validate(targets))
+        assert done.result == report_text(undisturbed.as_json())
+    finally:
+        processes.stop_all()
+        archive.close()
+        redis.stop()
