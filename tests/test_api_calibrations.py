@@ -208,6 +208,38 @@ def test_cancel_owners_idempotency_and_a_rerun(api):
     assert client.get(f"/api/v1/updates/{first['id']}").status_code == 404  # a calibration is not an update
 
 
+def test_a_cancel_stops_a_running_job_at_its_next_evaluation(api):
+    """Canceled while its worker computes: the next evaluation's callback finds the heartbeat refused
+    and stops the update; nothing is stored and the job stays canceled."""
+    client, h, _, _, deck = api
+    archive = client.app.state.archive
+    job = client.post("/api/v1/updates", json={"model": deck, "targets": TARGETS}, headers=h).json()
+    assert InferenceJobs(archive).claim(job["id"], "w") is not None
+    assert client.post(f"/api/v1/updates/{job['id']}/cancel", headers=h).json()["status"] == "canceled"
+    assert not execute_job(archive, job["id"], "w", threads=1, heartbeat_s=0.01)
+    stopped = InferenceJobs(archive).get(job["id"])
+    assert stopped.status == "canceled" and stopped.result is None and stopped.output is None
+    assert client.get(f"/api/v1/updates/{job['id']}/result").status_code == 409
+
+
+def test_listing_by_status_and_the_ride_quota(api, settings):
+    client, h, _, sled, deck = api
+    done = client.post("/api/v1/updates", json={"model": deck, "targets": TARGETS}, headers=h).json()
+    queued = client.post("/api/v1/updates", json={"model": deck, "targets": TARGETS | {"max_iterations": 7}}, headers=h).json()  # fmt: skip
+    assert compute(client, done["id"])
+    page = client.get("/api/v1/updates", params={"status": "succeeded"}).json()
+    assert [j["id"] for j in page["items"]] == [done["id"]]
+    first = client.get("/api/v1/updates", params={"limit": 1})
+    assert [j["id"] for j in first.json()["items"]] == [done["id"]] and 'rel="next"' in first.headers["link"]
+    rest = client.get("/api/v1/updates", params={"limit": 1, "cursor": first.json()["next_cursor"]}).json()
+    assert [j["id"] for j in rest["items"]] == [queued["id"]]
+    assert client.get("/api/v1/updates", params={"status": "nonsense"}).status_code == 422
+    # A calibration counts its ensemble times (profile points + 1) against the ride quota.
+    client.app.state.settings.ride_quota = 40
+    r = client.post("/api/v1/calibrations", json=calibration(sled), headers=h)
+    assert fields(r) == {"realizations"} and "48 rides" in r.json()["detail"]
+
+
 def compute_canceled(client, job_id: int) -> bool:
     """A worker that finds the job canceled: its claim returns None."""
     return InferenceJobs(client.app.state.archive).claim(job_id, "w") is not None

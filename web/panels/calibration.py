@@ -319,7 +319,7 @@ def update_summary(report: dict) -> str:
           _fmt(m["mac_final"])] for k, m in enumerate(report["modes"])],
     )  # fmt: skip
     notes = "".join(f"<li>{html.escape(n)}</li>" for n in report.get("notes") or [])
-    return params + modes + (f"<ul style='font-size:0.75em;margin:4px 0;padding-left:16px'>{notes}</ul>" if notes else "")  # fmt: skip
+    return params + "<div style='height:8px'></div>" + modes + (f"<ul style='font-size:0.75em;margin:4px 0;padding-left:16px'>{notes}</ul>" if notes else "")  # fmt: skip
 
 
 def _caption(text: str) -> str:
