@@ -32,6 +32,7 @@ from numba import njit
 from pydantic import Field
 
 from solver.ride.contact import contact_state
+from solver.ride.event_location import hermite, illinois_step
 from solver.ride.kernel import (
     N_SLOTS,
     T_X,
@@ -95,36 +96,20 @@ def _track_x(t, vel):
 
 
 @_jit
-def _hermite(u0, du0, u1, du1, h, s):
-    """Cubic Hermite interpolant at fraction s of a step h."""
-    s2, s3 = s * s, s * s * s
-    return (2 * s3 - 3 * s2 + 1) * u0 + (s3 - 2 * s2 + s) * h * du0 + (-2 * s3 + 3 * s2) * u1 + (s3 - s2) * h * du1
-
-
-@_jit
 def _crossing(t, h, u0, du0, u1, du1, edge, s, timeline, slippers, seg, prof):
     """First time in (t, t+h] where the interpolated r_s = u_s − Y_s reaches ``edge`` (Illinois)."""
     a, b = 0.0, 1.0
-    fa = _hermite(u0, du0, u1, du1, h, 0.0) - _rail(t, s, timeline, slippers, seg, prof) - edge
-    fb = _hermite(u0, du0, u1, du1, h, 1.0) - _rail(t + h, s, timeline, slippers, seg, prof) - edge
+    fa = hermite(u0, du0, u1, du1, h, 0.0) - _rail(t, s, timeline, slippers, seg, prof) - edge
+    fb = hermite(u0, du0, u1, du1, h, 1.0) - _rail(t + h, s, timeline, slippers, seg, prof) - edge
     if fa == 0.0 or fa * fb > 0.0:  # already on the new side at the start (rounding, or a twin slipper)
         return t
     side = 0
     for _ in range(100):
         c = (a * fb - b * fa) / (fb - fa)
-        fc = _hermite(u0, du0, u1, du1, h, c) - _rail(t + c * h, s, timeline, slippers, seg, prof) - edge
+        fc = hermite(u0, du0, u1, du1, h, c) - _rail(t + c * h, s, timeline, slippers, seg, prof) - edge
         if fc == 0.0:
             return t + c * h
-        if fc * fb > 0.0:
-            b, fb = c, fc
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:
-            a, fa = c, fc
-            if side == 1:
-                fb *= 0.5
-            side = 1
+        a, fa, b, fb, side = illinois_step(a, fa, b, fb, c, fc, side)
         if b - a <= 1e-15:
             break
     return t + b * h  # the bracket's end on the new side: never before the crossing

@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from solver.ride.contact import contact_state, slipper_force
+from solver.ride.event_location import hermite, illinois_step
 from solver.ride.fma import fma
 from solver.ride.integrators.converged import MAX_EVENTS_PER_STEP, TINY
 from solver.ride.kernel import W_DAMPER, W_RAIL, W_SPRING, W_STATE, W_TOTAL, WS_ROWS, quasi_steady, record, track_state
@@ -207,13 +208,6 @@ def _rk4(y, fn, hs, t, p, piece_seg, piece_acc, md, sc):
 
 
 @_jit
-def _hermite(u0, du0, u1, du1, h, s):
-    """Cubic Hermite interpolant at fraction s of a step h."""
-    s2, s3 = s * s, s * s * s
-    return (2 * s3 - 3 * s2 + 1) * u0 + (s3 - 2 * s2 + s) * h * du0 + (-2 * s3 + 3 * s2) * u1 + (s3 - s2) * h * du1
-
-
-@_jit
 def _rail(t, c, p, piece_seg, md, sc):
     """Y_c(t) on contact c's segment of piece p (eq. 44, the evaluation's operations)."""
     X = track_state(t, md.velocity)[0]
@@ -234,19 +228,10 @@ def _crossing(t, h, u, edge, c, p, piece_seg, md, sc):
     side = 0
     for _ in range(100):
         x = (a * fb - b * fa) / (fb - fa)
-        fx = _hermite(u0, du0, u1, du1, h, x) - _rail(t + x * h, c, p, piece_seg, md, sc) - edge
+        fx = hermite(u0, du0, u1, du1, h, x) - _rail(t + x * h, c, p, piece_seg, md, sc) - edge
         if fx == 0.0:
             return t + x * h
-        if fx * fb > 0.0:
-            b, fb = x, fx
-            if side == -1:
-                fa *= 0.5
-            side = -1
-        else:
-            a, fa = x, fx
-            if side == 1:
-                fb *= 0.5
-            side = 1
+        a, fa, b, fb, side = illinois_step(a, fa, b, fb, x, fx, side)
         if b - a <= 1e-15:
             break
     return t + b * h
