@@ -44,6 +44,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -388,3 +389,40 @@ def _names(pids: set[int]) -> set[str]:
 
 def _logs(processes: Processes) -> str:
     return "\n".join(f"--- {n}\n{processes.log(n)[-3000:]}" for n in list(processes.running))
+
+
+def test_a_pooled_connection_lost_while_idle_is_replaced_before_use(monkeypatch):
+    """A PostgreSQL connection idle in the pool past ``PING_IDLE_AFTER_S`` is pinged at checkout and,
+    found dead (here its backend terminated, as a server restart or a firewall's idle timeout leaves
+    it), replaced before the statement runs; one used a moment ago is not pinged."""
+    reason = postgres_unavailable()
+    if reason:
+        pytest.skip(reason)
+    import psycopg
+    from sqlalchemy import text
+
+    from archive import db
+
+    monkeypatch.setattr(db, "PING_IDLE_AFTER_S", 0.2)
+    engine = db.make_engine(POSTGRES_URL)
+    try:
+        with engine.connect() as c:
+            first = c.execute(text("SELECT pg_backend_pid()")).scalar()
+        with psycopg.connect(POSTGRES_URL, autocommit=True) as admin:
+            admin.execute("SELECT pg_terminate_backend(%s)", (first,))
+        wait_for(lambda: _backend_gone(first), 10, "the backend to end")
+        time.sleep(0.3)  # idle past the threshold
+        with engine.connect() as c:
+            second = c.execute(text("SELECT pg_backend_pid()")).scalar()
+        assert second != first  # a new connection, and no error
+        with engine.connect() as c:  # within the threshold: the same connection, trusted
+            assert c.execute(text("SELECT pg_backend_pid()")).scalar() == second
+    finally:
+        engine.dispose()
+
+
+def _backend_gone(pid: int) -> bool:
+    import psycopg
+
+    with psycopg.connect(POSTGRES_URL, autocommit=True) as admin:
+        return admin.execute("SELECT count(*) FROM pg_stat_activity WHERE pid = %s", (pid,)).fetchone()[0] == 0
