@@ -6,7 +6,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any, Generic, Literal, TypeVar
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 T = TypeVar("T")
 
@@ -38,6 +38,9 @@ class SledModel(BaseModel):
     title: str | None
     units: str | None
     owner: str | None
+    visibility: Literal["private", "shared"] = Field(
+        description="private: its owner's keys only, shared: every key (where reading needs a key)"
+    )
     size: int = Field(description="bytes of the document as uploaded")
     created_at: datetime
     links: ModelLinks
@@ -83,6 +86,9 @@ class Study(BaseModel):
     name: str | None
     status: JobStatus
     owner: str | None
+    visibility: Literal["private", "shared"] = Field(
+        description="private: its owner's keys only, shared: every key (where reading needs a key)"
+    )
     n_cases: int
     n_runs: int
     realizations: int
@@ -91,6 +97,13 @@ class Study(BaseModel):
     finished_at: datetime | None
     spec: dict[str, Any] = Field(description="the study spec as submitted (models named by archive reference)")
     job: str
+
+
+class VisibilityChange(BaseModel):
+    """The body of ``PATCH /studies/{id}`` and ``PATCH /models/{id}``: who may read it."""
+
+    model_config = ConfigDict(extra="forbid")
+    visibility: Literal["private", "shared"]
 
 
 class Case(BaseModel):

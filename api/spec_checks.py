@@ -28,6 +28,7 @@ from api.problems import FieldError, invalid, invalid_field
 from api.settings import ApiSettings
 from archive.references import MODEL_FIELDS, MODEL_REF, MODEL_REF_PATTERN, referenced_hash
 from archive.store import Archive, NotFoundError
+from archive.visibility import sees_model
 from solver.ride.spec import RideSpec
 from solver.study.spec import StudySpec
 
@@ -49,8 +50,11 @@ def check_size(spec: StudySpec, settings: ApiSettings) -> None:
         )
 
 
-def check_references(archive: Archive, case_documents: list[dict], axis_of: dict[str, str]) -> None:
-    """422 for any case that names a server file or a model the archive does not hold.
+def check_references(
+    archive: Archive, case_documents: list[dict], axis_of: dict[str, str], *, reader: str | None = None
+) -> None:
+    """422 for any case that names a server file or a model the archive does not hold — or holds
+    out of ``reader``'s sight (``archive.visibility``; None: every model), said the same way.
 
     ``axis_of`` maps a ride field to the axis that sets it (to name the axis rather than the base)."""
     errors: list[FieldError] = []
@@ -63,7 +67,7 @@ def check_references(archive: Archive, case_documents: list[dict], axis_of: dict
             where = axis_of.get(name, f"base.{name}")
             problem = known.get(value, "")
             if problem == "":
-                problem = known[value] = _reference_problem(archive, value, name)
+                problem = known[value] = _reference_problem(archive, value, name, reader)
             if problem:
                 errors.append(FieldError(field=where, pointer=_pointer(where), detail=f"case {index}: {problem}"))
         if doc.get("reduced_model") is not None:
@@ -88,7 +92,7 @@ def check_references(archive: Archive, case_documents: list[dict], axis_of: dict
         raise invalid(list(unique.values()), title="Invalid study spec")
 
 
-def _reference_problem(archive: Archive, value: str, name: str) -> str | None:
+def _reference_problem(archive: Archive, value: str, name: str, reader: str | None) -> str | None:
     if not MODEL_REF_PATTERN.match(value):
         return (
             f"{value!r} is not an archived model; upload the model (POST /api/v1/models) and name it "
@@ -97,6 +101,8 @@ def _reference_problem(archive: Archive, value: str, name: str) -> str | None:
     try:
         record = archive.get_model(referenced_hash(value))
     except NotFoundError:
+        record = None
+    if record is None or not sees_model(archive, record, reader):
         return f"no uploaded model {referenced_hash(value)}"
     from api.documents import model_kind
     from archive.identity import parse_document

@@ -78,6 +78,7 @@ class ModelRecord:
     document: str = field(repr=False)
     created_at: datetime
     owner: str | None
+    visibility: str = "shared"  # private | shared (archive.visibility)
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,7 @@ class StudyRecord:
     finished_at: datetime | None
     error: Any
     owner: str | None
+    visibility: str = "shared"  # private | shared (archive.visibility)
 
 
 @dataclass(frozen=True)

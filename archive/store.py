@@ -48,6 +48,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from archive import db, pagination
+from archive import visibility as visibility_rules
 from archive.arrays import ArrayStore
 from archive.artifacts import PARQUET_MEDIA_TYPE, STUDY_TABLE, Artifacts
 from archive.errors import ArchiveError, ModelInUseError, NotFoundError, RunConflictError, StudyLiveError
@@ -159,12 +160,22 @@ class Archive(RunLifecycle, Artifacts, Retention):
         title: str | None = None,
         units: str | None = None,
         owner: str | None = None,
+        visibility: str = visibility_rules.SHARED,
     ) -> ModelRecord:
-        """Store a sled model document verbatim (idempotent by content hash: the first copy is kept)."""
+        """Store a sled model document verbatim (idempotent by content hash: the first copy is kept,
+        with its owner and visibility)."""
         text = document_text(document)
         digest = document_hash(text, format)
-
-        columns = dict(content_hash=digest, format=format, title=title, units=units, document=text, owner=owner)
+        visibility = visibility_rules.check(visibility)
+        columns = dict(
+            content_hash=digest,
+            format=format,
+            title=title,
+            units=units,
+            document=text,
+            owner=owner,
+            visibility=visibility,
+        )
 
         def create(session: Session) -> Model:
             row = Model(**columns, created_at=self.clock())
@@ -177,8 +188,17 @@ class Archive(RunLifecycle, Artifacts, Retention):
         with self._read() as s:
             return model_record(self._one(s, Model, key))
 
-    def list_models(self, *, cursor: str | None = None, limit: int = 100) -> Page[ModelRecord]:
-        return self._page(select(Model), Model.id, model_record, "models", {}, cursor, limit)
+    def list_models(
+        self, *, cursor: str | None = None, limit: int = 100, reader: str | None = None, owner: str | None = None
+    ) -> Page[ModelRecord]:
+        """Models in id order; those ``reader`` may see (``archive.visibility``; None: all), of ``owner``."""
+        stmt = select(Model)
+        if reader is not None:
+            stmt = stmt.where(visibility_rules.model_clause(reader))
+        if owner is not None:
+            stmt = stmt.where(Model.owner == owner)
+        filters = {"reader": reader, "owner": owner}
+        return self._page(stmt, Model.id, model_record, "models", filters, cursor, limit)
 
     def delete_model(self, model_id: int) -> None:
         """Delete a model while no run names it (``ModelInUseError`` otherwise: their re-rides,
@@ -205,6 +225,7 @@ class Archive(RunLifecycle, Artifacts, Retention):
         spec_format: str = "json",
         title: str | None = None,
         owner: str | None = None,
+        visibility: str = visibility_rules.SHARED,
     ) -> StudyRecord:
         """Register a study, its cases and the runs it asks for, all in one transaction.
 
@@ -216,6 +237,7 @@ class Archive(RunLifecycle, Artifacts, Retention):
         text = document_text(spec_document)
         digest = document_hash(text, spec_format)
         identity = study_identity(digest, owner)
+        visibility = visibility_rules.check(visibility)
         parameters = [json_safe(dict(c), f"cases[{i}]", nonfinite_as_null=False) for i, c in enumerate(cases)]
         case_hashes = [content_hash(p) for p in parameters]
         seen: set[tuple[int, int]] = set()
@@ -253,6 +275,7 @@ class Archive(RunLifecycle, Artifacts, Retention):
                 n_runs=len(runs),
                 created_at=now,
                 owner=owner,
+                visibility=visibility,
             )
             session.add(study)
             session.flush()
@@ -328,12 +351,24 @@ class Archive(RunLifecycle, Artifacts, Retention):
             return None if row is None else study_record(row)
 
     def list_studies(
-        self, *, status: StudyStatus | str | None = None, cursor: str | None = None, limit: int = 100
+        self,
+        *,
+        status: StudyStatus | str | None = None,
+        cursor: str | None = None,
+        limit: int = 100,
+        reader: str | None = None,
+        owner: str | None = None,
     ) -> Page[StudyRecord]:
+        """Studies in id order; those ``reader`` may see (``archive.visibility``; None: all), of ``owner``."""
         stmt = select(Study)
         if status is not None:
             stmt = stmt.where(Study.status == StudyStatus(status).value)
-        return self._page(stmt, Study.id, study_record, "studies", {"status": status}, cursor, limit)
+        if reader is not None:
+            stmt = stmt.where(visibility_rules.study_clause(reader))
+        if owner is not None:
+            stmt = stmt.where(Study.owner == owner)
+        filters = {"status": status, "reader": reader, "owner": owner}
+        return self._page(stmt, Study.id, study_record, "studies", filters, cursor, limit)
 
     def list_cases(self, study_id: int) -> list[CaseRecord]:
         with self._read() as s:

@@ -32,6 +32,7 @@ def submit(
     base_dir: Path,
     owner: str | None = None,
     spec_format: str = "yaml",
+    visibility: str = "shared",
 ) -> tuple[StudyRecord, StudyPlan]:
     """The owner's study of this spec in the archive (created, or the existing one) and its plan. The
     spec document is YAML (what the CLI reads) or JSON (what the API receives); its identity is its
@@ -60,6 +61,7 @@ def submit(
         spec_format=spec_format,
         title=spec.name,
         owner=owner,
+        visibility=visibility,
     )
     return study, the_plan
 

@@ -11,6 +11,7 @@ a test holds the two together (autogenerate finds no difference).
     study_runs  which run computes which (case, realization) of which study — a table of its own because
                 runs are shared: a study that asks for a computation already made reuses its run
     artifacts   files (content hash, kind, path, size, media type) and what they belong to
+    model_readers  owners other than a model's who uploaded its content too (``archive.visibility``)
     inference_jobs  a calibration or a model update (one computation each, ``archive.inference``):
                 its submitted document, lifecycle, progress, the report (JSON text) and the updated deck
 
@@ -30,6 +31,7 @@ from sqlalchemy import (
     Index,
     Integer,
     MetaData,
+    PrimaryKeyConstraint,
     String,
     Text,
     UniqueConstraint,
@@ -52,6 +54,9 @@ HASH = String(64)  # SHA-256, hex
 # deleted. SQLite reuses the largest rowid after a delete unless the key is AUTOINCREMENT (its
 # ``sqlite_sequence`` remembers the largest id ever given); PostgreSQL's sequences never go back anyway.
 NEVER_REUSE_IDS = {"sqlite_autoincrement": True}
+# Who may read a model or a study where reading needs a key (``archive.visibility``, migration 0005):
+# ``private`` its owner only, ``shared`` every key. Rows made before 0005 were readable by every key.
+VISIBILITY = String(16)
 # JSONB on PostgreSQL (indexable, compact), JSON text elsewhere.
 JSONType = JSON().with_variant(postgresql.JSONB(), "postgresql")
 
@@ -92,6 +97,18 @@ class Model(Base):
     document: Mapped[str] = mapped_column(Text)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime)
     owner: Mapped[str | None] = mapped_column(String(200))
+    visibility: Mapped[str] = mapped_column(VISIBILITY, server_default="shared")
+
+
+class ModelReader(Base):
+    """An owner who uploaded a model's content after its owner did: holding the content, they may
+    read the model (and name it in their studies) whatever its visibility."""
+
+    __tablename__ = "model_readers"
+    __table_args__ = (PrimaryKeyConstraint("model_id", "owner", name="pk_model_readers"),)
+
+    model_id: Mapped[int] = mapped_column(ForeignKey("models.id", ondelete="CASCADE"))
+    owner: Mapped[str] = mapped_column(String(200))
 
 
 class Study(Base):
@@ -114,6 +131,7 @@ class Study(Base):
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     error: Mapped[Any | None] = mapped_column(JSONType)
     owner: Mapped[str | None] = mapped_column(String(200))
+    visibility: Mapped[str] = mapped_column(VISIBILITY, server_default="shared")
 
 
 class Case(Base):

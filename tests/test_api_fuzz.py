@@ -155,3 +155,14 @@ def test_an_empty_zip_group_is_a_422_naming_it(axes_api):
     r = client.post("/api/v1/studies", json=http_study(ref, realizations=1) | {"zip": [[]]}, headers=headers)
     assert r.status_code == 422, r.text
     assert [e["field"] for e in r.json()["errors"]] == ["zip.0"]
+
+
+def test_a_content_hash_of_digits_only_names_a_model_not_an_id(axes_api):
+    """Found by the long OpenAPI fuzz: a 64-character hash made of digits only was read as an id, and
+    the SQLite driver's OverflowError answered 500 on GET, DELETE, /document and /modes."""
+    client, headers, _ = axes_api
+    digits = "0" * 43 + "1" + "0" * 20
+    for method, suffix in (("GET", ""), ("DELETE", ""), ("GET", "/document"), ("GET", "/modes")):
+        r = client.request(method, f"/api/v1/models/{digits}{suffix}", headers=headers)
+        assert r.status_code == 404, (method, suffix, r.text)
+        assert r.json()["detail"] == f"no model {digits}"

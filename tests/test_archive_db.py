@@ -11,7 +11,17 @@ from sqlalchemy import inspect, text
 from archive import Archive, ArchiveSettings, db
 from archive.tables import Base
 
-TABLES = {"models", "studies", "cases", "runs", "study_runs", "artifacts", "inference_jobs", "alembic_version"}
+TABLES = {
+    "models",
+    "studies",
+    "cases",
+    "runs",
+    "study_runs",
+    "artifacts",
+    "inference_jobs",
+    "model_readers",
+    "alembic_version",
+}
 
 
 def test_upgrade_creates_the_schema_on_an_empty_database(settings):
@@ -20,9 +30,9 @@ def test_upgrade_creates_the_schema_on_an_empty_database(settings):
         assert db.current_revision(engine) is None
         db.upgrade(settings.database_url)
         assert set(inspect(engine).get_table_names()) == TABLES
-        assert db.current_revision(engine) == db.head_revision() == "0004"
+        assert db.current_revision(engine) == db.head_revision() == "0005"
         db.upgrade(engine)  # at head already: nothing to do, no error
-        assert db.current_revision(engine) == "0004"
+        assert db.current_revision(engine) == "0005"
     finally:
         engine.dispose()
 
@@ -47,7 +57,7 @@ def test_concurrent_first_starts_migrate_once(settings):
     outputs = [p.communicate(timeout=120) for p in procs]
     for p, (out, err) in zip(procs, outputs, strict=True):
         assert p.returncode == 0, err
-        assert out.strip() == "0004"
+        assert out.strip() == "0005"
 
 
 def test_sqlite_connections_are_set_up_for_several_writers(tmp_path):

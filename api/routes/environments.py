@@ -12,15 +12,17 @@ import io
 from typing import Annotated, Literal
 
 import numpy as np
-from fastapi import APIRouter, Query, Request
+from fastapi import APIRouter, Depends, Query, Request
 
 from api import environments
 from api.deps import ArchiveDep, Reader, ResourceId, SettingsDep
 from api.negotiation import choose, immutable, json_bytes
 from api.problems import invalid_field
 from api.routes.results import CaseIndex, _content
+from api.visibility import study_in_path_visible
 
-router = APIRouter(prefix="/studies/{study_id}", tags=["results"])
+# Every result of a study is the study's to show: 404 for a study the caller may not see (api.visibility).
+router = APIRouter(prefix="/studies/{study_id}", tags=["results"], dependencies=[Depends(study_in_path_visible)])
 
 
 @router.get("/cases/{case}/environment", responses=_content("json", "csv"))

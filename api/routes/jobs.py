@@ -11,12 +11,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response
 
-from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, Writer
+from api.deps import ArchiveDep, CeleryDep, Reader, ResourceId, SettingsDep, Writer
 from api.jobs import job_by_id, job_of
 from api.pagination import Cursor, fetch, link_next
 from api.problems import conflict, not_found, responses
-from api.routes.studies import RETRY_AFTER_S, check_owner, get_record
+from api.routes.studies import RETRY_AFTER_S, check_owner
 from api.schemas import Job, Page
+from api.visibility import OwnerQuery, owner_filter, reader_of, visible_study
 from archive.records import StudyStatus
 from archive.store import NotFoundError
 
@@ -27,20 +28,38 @@ router = APIRouter(prefix="/jobs", tags=["jobs"])
 def list_jobs(
     request: Request,
     response: Response,
-    _: Reader,
+    caller: Reader,
     archive: ArchiveDep,
+    settings: SettingsDep,
     status: Annotated[StudyStatus | None, Query(description="the study's status")] = None,
+    owner: OwnerQuery = None,
     cursor: Cursor = None,
     limit: Annotated[int, Query(ge=1, le=200)] = 50,
 ):
-    page = fetch(archive.list_studies, status=status, cursor=cursor, limit=limit)
+    """The jobs of the studies you may see, of ``owner`` if given (``me``: yours)."""
+    page = fetch(
+        archive.list_studies,
+        status=status,
+        reader=reader_of(settings, caller),
+        owner=owner_filter(owner, caller),
+        cursor=cursor,
+        limit=limit,
+    )
     link_next(request, response, page.next_cursor)
     return Page[Job](items=[job_of(archive, s) for s in page.items], next_cursor=page.next_cursor)
 
 
 @router.get("/{job_id}", response_model=Job, responses=responses(401, 404, 422))
-def get_job(response: Response, _: Reader, archive: ArchiveDep, celery: CeleryDep, job_id: ResourceId) -> Job:
+def get_job(
+    response: Response,
+    caller: Reader,
+    archive: ArchiveDep,
+    settings: SettingsDep,
+    celery: CeleryDep,
+    job_id: ResourceId,
+) -> Job:
     """Status, progress (rides done of total, rate), timestamps, error and links to the results."""
+    visible_study(archive, settings, caller, job_id)
     try:
         job = job_by_id(archive, job_id, celery)
     except NotFoundError:
@@ -51,9 +70,9 @@ def get_job(response: Response, _: Reader, archive: ArchiveDep, celery: CeleryDe
 
 
 @router.post("/{job_id}/cancel", status_code=202, response_model=Job, responses=responses(401, 403, 404, 409, 422))
-def cancel_job(caller: Writer, archive: ArchiveDep, job_id: ResourceId) -> Job:
+def cancel_job(caller: Writer, archive: ArchiveDep, settings: SettingsDep, job_id: ResourceId) -> Job:
     """Cancel the study: at once for its queued runs, at the next heartbeat for running ones."""
-    study = get_record(archive, job_id)
+    study = visible_study(archive, settings, caller, job_id)
     check_owner(study, caller, "cancel")
     if study.status in (StudyStatus.SUCCEEDED, StudyStatus.FAILED):
         raise conflict("Job finished", f"the job has {study.status.value}; there is nothing to cancel")

@@ -2,8 +2,9 @@
 document as uploaded, delete (its owner), and its modes.
 
 Models are stored once per content hash: uploading a document the archive already holds returns the
-existing model (200 instead of 201), whoever uploaded it first stays its owner. A model is named in
-a study spec by ``archive:<content hash>`` (the ``ref`` of the response).
+existing model (200 instead of 201), whoever uploaded it first stays its owner, with the visibility
+it was given (``api.visibility``); another owner who uploads the same content may read it from then
+on. A model is named in a study spec by ``archive:<content hash>`` (the ``ref`` of the response).
 """
 
 from __future__ import annotations
@@ -22,8 +23,11 @@ from api.modes import modal_model_modes, modes
 from api.negotiation import IMMUTABLE, choose, immutable, json_bytes
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import Problem, conflict, invalid_field, not_found, responses
-from api.schemas import ModelLinks, Page, SledModel
+from api.schemas import ModelLinks, Page, SledModel, VisibilityChange
 from api.settings import API_PREFIX
+from api.visibility import DEFAULT as DEFAULT_VISIBILITY
+from api.visibility import OwnerQuery, VisibilityQuery, owner_filter, reader_of, sees_model
+from archive import visibility as visibility_rules
 from archive.identity import document_hash
 from archive.records import ModelRecord
 from archive.references import model_ref
@@ -58,11 +62,16 @@ _UPLOAD_BODY = {
 }
 
 
-def resolve(archive: Archive, model_id: str) -> ModelRecord:
+def resolve(archive: Archive, model_id: str, settings=None, caller=None) -> ModelRecord:
+    """The model by id or hash; 404 also for one ``caller`` may not see (with ``settings``)."""
     try:
-        return archive.get_model(int(model_id) if model_id.isdigit() else model_id)
+        # An id has at most 18 digits (ModelId); 64 characters are a content hash, even all digits.
+        record = archive.get_model(int(model_id) if len(model_id) <= 18 else model_id)
     except NotFoundError:
-        raise not_found(f"no model {model_id}") from None
+        record = None
+    if record is None or (settings is not None and not sees_model(archive, settings, caller, record)):
+        raise not_found(f"no model {model_id}")
+    return record
 
 
 def kind_of(record: ModelRecord) -> str:
@@ -95,6 +104,7 @@ def as_resource(record: ModelRecord) -> SledModel:
         title=record.title,
         units=record.units,
         owner=record.owner,
+        visibility=record.visibility,
         size=len(record.document.encode()),
         created_at=record.created_at,
         links=ModelLinks(self=base, document=f"{base}/document", modes=f"{base}/modes"),
@@ -121,8 +131,10 @@ async def upload_model(
         Literal["bdf", "json", "yaml"] | None, Query(description="default: from the file name or Content-Type")
     ] = None,
     title: Annotated[str | None, Query(max_length=200)] = None,
+    visibility: VisibilityQuery = DEFAULT_VISIBILITY,
 ) -> SledModel:
-    """Upload a sled model (size-limited); it is read and validated before it is stored."""
+    """Upload a sled model (size-limited); it is read and validated before it is stored. A model the
+    archive holds already keeps its owner and visibility; you may read it from then on."""
     body = await read_body(request, settings.max_model_bytes, "a model upload")
     kind = media_type(request)
     filename = None
@@ -158,9 +170,17 @@ async def upload_model(
     def store():
         digest = document_hash(text, fmt)
         try:
-            return archive.get_model(digest), False
+            known = archive.get_model(digest)
         except NotFoundError:
-            return archive.put_model(text, fmt, title=title, units=uploaded.units, owner=caller.owner), True
+            stored = archive.put_model(
+                text, fmt, title=title, units=uploaded.units, owner=caller.owner, visibility=visibility
+            )
+            if stored.owner == caller.owner:
+                return stored, True
+            known = stored  # another owner's upload of the same content won the race
+        if known.owner != caller.owner:
+            visibility_rules.add_model_reader(archive, known.id, caller.owner)  # holding it, they may read it
+        return known, False
 
     record, created = await run_in_threadpool(store)
     response.status_code = 201 if created else 200
@@ -170,16 +190,46 @@ async def upload_model(
 
 @router.get("", response_model=Page[SledModel], responses=responses(401, 422))
 def list_models(
-    request: Request, response: Response, _: Reader, archive: ArchiveDep, cursor: Cursor = None, limit: Limit = 100
+    request: Request,
+    response: Response,
+    caller: Reader,
+    archive: ArchiveDep,
+    settings: SettingsDep,
+    owner: OwnerQuery = None,
+    cursor: Cursor = None,
+    limit: Limit = 100,
 ):
-    page = fetch(archive.list_models, cursor=cursor, limit=limit)
+    """The models you may see, of ``owner`` if given (``me``: yours)."""
+    page = fetch(
+        archive.list_models,
+        reader=reader_of(settings, caller),
+        owner=owner_filter(owner, caller),
+        cursor=cursor,
+        limit=limit,
+    )
     link_next(request, response, page.next_cursor)
     return Page[SledModel](items=[as_resource(r) for r in page.items], next_cursor=page.next_cursor)
 
 
 @router.get("/{model_id}", response_model=SledModel, responses=responses(401, 404, 422))
-def get_model(_: Reader, archive: ArchiveDep, model_id: ModelId) -> SledModel:
-    return as_resource(resolve(archive, model_id))
+def get_model(caller: Reader, archive: ArchiveDep, settings: SettingsDep, model_id: ModelId) -> SledModel:
+    return as_resource(resolve(archive, model_id, settings, caller))
+
+
+@router.patch("/{model_id}", response_model=SledModel, responses=responses(401, 403, 404, 422))
+def change_model(
+    change: VisibilityChange, caller: Writer, archive: ArchiveDep, settings: SettingsDep, model_id: ModelId
+) -> SledModel:
+    """Change who may read the model: ``{"visibility": "private" | "shared"}``; its owner only (403).
+    Studies already submitted that name it keep riding it."""
+    record = resolve(archive, model_id, settings, caller)
+    if record.owner != caller.owner:
+        raise Problem(403, "Forbidden", "only the model's owner may change it", kind="forbidden")
+    try:
+        visibility_rules.set_model_visibility(archive, record.id, change.visibility)
+    except NotFoundError:  # deleted meanwhile
+        raise not_found(f"no model {model_id}") from None
+    return as_resource(archive.get_model(record.id))
 
 
 @router.get(
@@ -191,9 +241,11 @@ def get_model(_: Reader, archive: ArchiveDep, model_id: ModelId) -> SledModel:
         **responses(401, 404, 422),
     },
 )
-def get_model_document(request: Request, _: Reader, archive: ArchiveDep, model_id: ModelId) -> Response:
+def get_model_document(
+    request: Request, caller: Reader, archive: ArchiveDep, settings: SettingsDep, model_id: ModelId
+) -> Response:
     """The model document exactly as uploaded (immutable: its content hash is the ETag)."""
-    record = resolve(archive, model_id)
+    record = resolve(archive, model_id, settings, caller)
     tag = f'"{record.content_hash}"'
     headers = {"ETag": tag, "Cache-Control": IMMUTABLE}
     if tag in [t.strip() for t in request.headers.get("if-none-match", "").split(",")]:
@@ -202,9 +254,9 @@ def get_model_document(request: Request, _: Reader, archive: ArchiveDep, model_i
 
 
 @router.delete("/{model_id}", status_code=204, response_class=Response, responses=responses(401, 403, 404, 409, 422))
-def delete_model(caller: Writer, archive: ArchiveDep, model_id: ModelId) -> Response:
+def delete_model(caller: Writer, archive: ArchiveDep, settings: SettingsDep, model_id: ModelId) -> Response:
     """Delete a model you uploaded, unless a study's runs still name it (409)."""
-    record = resolve(archive, model_id)
+    record = resolve(archive, model_id, settings, caller)
     if record.owner != caller.owner:
         raise Problem(403, "Forbidden", "only the model's owner may delete it", kind="forbidden")
     try:
@@ -229,8 +281,9 @@ _SLIPPERS = re.compile(
 )
 def get_modes(
     request: Request,
-    _: Reader,
+    caller: Reader,
     archive: ArchiveDep,
+    settings: SettingsDep,
     model_id: ModelId,
     count: Annotated[int | None, Query(ge=1, le=200, description="modes (default: the deck's METHOD, else 10)")] = None,
     slippers: Annotated[
@@ -242,7 +295,7 @@ def get_modes(
     format: Annotated[Literal["json", "hdf5"] | None, Query()] = None,
 ):
     """Frequencies, generalized masses and mode shapes (computed once per model and parameters, then archived)."""
-    record = resolve(archive, model_id)
+    record = resolve(archive, model_id, settings, caller)
     fmt = choose(request, ("json", "hdf5"), format)
     if kind_of(record) == "modal":
         if fmt == "hdf5":

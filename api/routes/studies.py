@@ -36,7 +36,7 @@ from api.jobs import job_of, job_status, run_error
 from api.keys import Caller
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import Problem, conflict, invalid, invalid_field, not_found, responses, validation_errors
-from api.schemas import Case, Job, Page, Run, Study
+from api.schemas import Case, Job, Page, Run, Study, VisibilityChange
 from api.settings import API_PREFIX
 from api.spec_checks import (
     axis_fields,
@@ -47,6 +47,9 @@ from api.spec_checks import (
     check_sleds,
     check_unit_free_bounds,
 )
+from api.visibility import DEFAULT as DEFAULT_VISIBILITY
+from api.visibility import OwnerQuery, VisibilityQuery, owner_filter, reader_of, visible_study
+from archive import visibility as visibility_rules
 from archive.identity import document_hash
 from archive.identity import parse_document as parse_stored
 from archive.inputs import run_input
@@ -115,11 +118,12 @@ async def submit_study(
     celery: CeleryDep,
     settings: SettingsDep,
     idempotency_key: Annotated[str | None, Header(alias="Idempotency-Key", max_length=255)] = None,
+    visibility: VisibilityQuery = DEFAULT_VISIBILITY,
 ) -> Job:
     """Submit a study: answered at once with 202 and the job, which the workers then work off. Your
     own earlier study of the same spec is the answer (``Idempotent-Replayed``), run again if it was
-    canceled or failed. 429 (with ``Retry-After``) beyond your submission rate or your quota of
-    queued and running rides."""
+    canceled or failed — with its visibility as it was (change it with ``PATCH``). 429 (with
+    ``Retry-After``) beyond your submission rate or your quota of queued and running rides."""
     body = await read_body(request, settings.max_spec_bytes, "a study spec")
     document = _parse_spec(decode(body), document_format(request, None))
     if not isinstance(document, dict):
@@ -127,7 +131,7 @@ async def submit_study(
             "body", f"a study spec is a mapping, not a {type(document).__name__}", title="Invalid study spec"
         )
     study, replayed = await run_in_threadpool(
-        _submit, archive, celery, settings, document, caller.owner, idempotency_key
+        _submit, archive, celery, settings, document, caller, idempotency_key, visibility
     )
     _accepted(response, study)
     if replayed:
@@ -149,8 +153,9 @@ def _parse_spec(text: str, fmt: str) -> Any:
 
 
 def _submit(
-    archive: Archive, celery, settings, document: dict, owner: str, key: str | None
+    archive: Archive, celery, settings, document: dict, caller: Caller, key: str | None, visibility: str
 ) -> tuple[StudyRecord, bool]:
+    owner = caller.owner
     try:
         spec = StudySpec.model_validate(document)
     except ValidationError as exc:
@@ -163,7 +168,7 @@ def _submit(
             "zip" if spec.zip and not spec.grid else "grid", str(exc), title="Invalid study spec"
         ) from None
     documents = [c.document for c in cases]
-    check_references(archive, documents, axis_fields(spec))
+    check_references(archive, documents, axis_fields(spec), reader=reader_of(settings, caller))
     rides = [RideSpec.model_validate(d) for d in documents]
     check_unit_free_bounds(spec, rides, settings)
     sleds = check_sleds(archive, spec, rides, documents)  # the model analysed, as a worker will
@@ -184,7 +189,7 @@ def _submit(
         study, replayed = _submitted_again(archive, celery, settings, existing, owner)
     else:
         check_ride_quota(archive, settings, owner, len(cases) * spec.realizations)
-        study, replayed = _submit_new(archive, celery, settings, spec, text, owner), False
+        study, replayed = _submit_new(archive, celery, settings, spec, text, owner, visibility), False
     if key is not None:
         study = archive.get_study(idempotency.remember(archive, owner, key, digest, study.id))
     return study, replayed
@@ -201,9 +206,19 @@ def _prior_study(archive: Archive, owner: str, key: str, digest: str) -> StudyRe
         return None
 
 
-def _submit_new(archive: Archive, celery, settings, spec: StudySpec, text: str, owner: str) -> StudyRecord:
+def _submit_new(
+    archive: Archive, celery, settings, spec: StudySpec, text: str, owner: str, visibility: str
+) -> StudyRecord:
     try:
-        study, _ = submit(archive, spec, text, base_dir=Path(settings.data_dir), owner=owner, spec_format="json")
+        study, _ = submit(
+            archive,
+            spec,
+            text,
+            base_dir=Path(settings.data_dir),
+            owner=owner,
+            spec_format="json",
+            visibility=visibility,
+        )
     except (StudyInputError, ValueError) as exc:
         raise invalid_field("base", str(exc), title="Invalid study spec") from None
     dispatch_study(celery, archive, study)
@@ -247,6 +262,7 @@ def as_study(record: StudyRecord, *, with_spec: bool, status: str | None = None)
         name=record.title,
         status=status or record.status.value,
         owner=record.owner,
+        visibility=record.visibility,
         n_cases=record.n_cases,
         n_runs=record.n_runs,
         realizations=int((spec or {}).get("realizations", 1)) if with_spec else 0,
@@ -262,22 +278,47 @@ def as_study(record: StudyRecord, *, with_spec: bool, status: str | None = None)
 def list_studies(
     request: Request,
     response: Response,
-    _: Reader,
+    caller: Reader,
     archive: ArchiveDep,
+    settings: SettingsDep,
     status: Annotated[StudyStatus | None, Query()] = None,
+    owner: OwnerQuery = None,
     cursor: Cursor = None,
     limit: Limit = 100,
 ):
-    """Studies in submission order (without their specs: get one for that)."""
-    page = fetch(archive.list_studies, status=status, cursor=cursor, limit=limit)
+    """Studies in submission order (without their specs: get one for that): those you may see, of
+    ``owner`` if given (``me``: yours)."""
+    page = fetch(
+        archive.list_studies,
+        status=status,
+        reader=reader_of(settings, caller),
+        owner=owner_filter(owner, caller),
+        cursor=cursor,
+        limit=limit,
+    )
     link_next(request, response, page.next_cursor)
     items = [as_study(r, with_spec=False, status=study_status(archive, r)) for r in page.items]
     return Page[Study](items=items, next_cursor=page.next_cursor)
 
 
 @router.get("/{study_id}", response_model=Study, responses=responses(401, 404, 422))
-def get_study(_: Reader, archive: ArchiveDep, study_id: ResourceId) -> Study:
-    record = get_record(archive, study_id)
+def get_study(caller: Reader, archive: ArchiveDep, settings: SettingsDep, study_id: ResourceId) -> Study:
+    record = visible_study(archive, settings, caller, study_id)
+    return as_study(record, with_spec=True, status=study_status(archive, record))
+
+
+@router.patch("/{study_id}", response_model=Study, responses=responses(401, 403, 404, 422))
+def change_study(
+    change: VisibilityChange, caller: Writer, archive: ArchiveDep, settings: SettingsDep, study_id: ResourceId
+) -> Study:
+    """Change who may read the study: ``{"visibility": "private" | "shared"}``; its owner only (403)."""
+    study = visible_study(archive, settings, caller, study_id)
+    check_owner(study, caller, "change")
+    try:
+        visibility_rules.set_study_visibility(archive, study_id, change.visibility)
+    except NotFoundError:  # deleted meanwhile
+        raise not_found(f"no study {study_id}") from None
+    record = archive.get_study(study_id)
     return as_study(record, with_spec=True, status=study_status(archive, record))
 
 
@@ -298,7 +339,7 @@ def rerun_study(
     """Run a canceled or failed study again, under the same id and job: its canceled and failed runs
     are queued again, its succeeded runs kept. 409 while it is queued or running, and once it has
     succeeded (results are immutable); 429 beyond your submission rate or ride quota."""
-    study = get_record(archive, study_id)
+    study = visible_study(archive, settings, caller, study_id)
     check_owner(study, caller, "re-run")
     rerun = _rerun(archive, celery, settings, study, caller.owner)
     if rerun is None:
@@ -316,11 +357,11 @@ def _nothing_to_rerun(archive: Archive, study: StudyRecord) -> Problem:
 
 
 @router.delete("/{study_id}", status_code=204, response_class=Response, responses=responses(401, 403, 404, 409, 422))
-def delete_study(caller: Writer, archive: ArchiveDep, study_id: ResourceId) -> Response:
+def delete_study(caller: Writer, archive: ArchiveDep, settings: SettingsDep, study_id: ResourceId) -> Response:
     """Delete a finished or canceled study you own: it leaves every listing and its URLs answer 404
     (its id is never given again); its runs and files go unless another study shares them. 409 while
     it is queued or running: cancel it first."""
-    study = get_record(archive, study_id)
+    study = visible_study(archive, settings, caller, study_id)
     check_owner(study, caller, "delete")
     try:
         archive.delete_study(study_id)
@@ -350,14 +391,15 @@ def _decode(cursor: str) -> int:
 def list_cases(
     request: Request,
     response: Response,
-    _: Reader,
+    caller: Reader,
     archive: ArchiveDep,
+    settings: SettingsDep,
     study_id: ResourceId,
     cursor: Cursor = None,
     limit: Limit = 100,
 ):
     """The cases the study's axes expand to, with their parameters, in case order."""
-    get_record(archive, study_id)
+    visible_study(archive, settings, caller, study_id)
     after = _decode(cursor) if cursor else -1
     cases = [c for c in archive.list_cases(study_id) if c.index > after]
     page, more = cases[:limit], len(cases) > limit
@@ -399,6 +441,7 @@ def list_runs(
     response: Response,
     caller: Reader,
     archive: ArchiveDep,
+    settings: SettingsDep,
     study_id: ResourceId,
     status: Annotated[
         str | None,
@@ -409,7 +452,7 @@ def list_runs(
 ):
     """The study's runs (chunks of realizations of a case): status, attempts, worker, times, errors (a
     summary; with the traceback for the key of the study's owner)."""
-    study = get_record(archive, study_id)
+    study = visible_study(archive, settings, caller, study_id)
     owner = caller is not None and study.owner is not None and caller.owner == study.owner
     page = fetch(archive.list_runs, study_id=study_id, status=status, cursor=cursor, limit=limit)
     positions = archive.run_positions(study_id, [r.id for r in page.items])
