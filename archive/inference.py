@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import and_, select, update
+from sqlalchemy import and_, or_, select, update
 from sqlalchemy.exc import IntegrityError
 
 from archive import pagination
@@ -89,6 +89,13 @@ def _record(row: InferenceJob) -> InferenceRecord:
     values = {name: getattr(row, name) for name in InferenceRecord.__dataclass_fields__}
     values["status"] = JobStatus(row.status)
     return InferenceRecord(**values)
+
+
+def sees(job: InferenceRecord, reader: str | None) -> bool:
+    """Whether ``reader`` may see the job where reading needs a key (``archive.visibility``'s reader:
+    None sees everything). A job is its owner's — a report says what the owner's observations and
+    model are — and one made without an owner is everyone's; there is no shared job."""
+    return reader is None or job.owner in (None, reader)
 
 
 def job_hash(kind: str, document: Mapping[str, Any]) -> str:
@@ -184,14 +191,23 @@ class InferenceJobs:
             return None if row is None else _record(row)
 
     def list(
-        self, kind: str | None = None, *, status: str | None = None, cursor: str | None = None, limit: int = 100
+        self,
+        kind: str | None = None,
+        *,
+        status: str | None = None,
+        reader: str | None = None,
+        cursor: str | None = None,
+        limit: int = 100,
     ) -> Page[InferenceRecord]:
+        """The jobs in submission order; with a ``reader``, only those it may see (``sees``)."""
         stmt = select(InferenceJob)
         if kind is not None:
             stmt = stmt.where(InferenceJob.kind == kind)
+        if reader is not None:
+            stmt = stmt.where(or_(InferenceJob.owner.is_(None), InferenceJob.owner == reader))
         if status is not None:
             stmt = stmt.where(InferenceJob.status == JobStatus(status).value)
-        filters = {"kind": kind, "status": status}
+        filters = {"kind": kind, "status": status, "reader": reader}
         return pagination.page(self._read, stmt, InferenceJob.id, _record, "inference", filters, cursor, limit)
 
     def ids(self, statuses) -> list[int]:

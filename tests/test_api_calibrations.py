@@ -240,6 +240,26 @@ def test_listing_by_status_and_the_ride_quota(api, settings):
     assert fields(r) == {"realizations"} and "48 rides" in r.json()["detail"]
 
 
+def test_where_reading_needs_a_key_a_job_is_its_owners(tmp_path):
+    """With SLEDYNE_READ_REQUIRES_KEY another owner's job is not there (404, not listed), and a
+    private model of another owner cannot be named (422 'no uploaded model', as for studies)."""
+    with api_client(tmp_path / "data", read_requires_key=True) as (client, key, _):
+        h = {"X-API-Key": key}
+        bob = {"X-API-Key": create_key(client.app.state.archive.engine, "bob")[0]}
+        deck = upload_deck(client, key)  # private: alice's
+        job = client.post("/api/v1/updates", json={"model": deck["ref"], "targets": TARGETS}, headers=h).json()
+        assert client.get(f"/api/v1/updates/{job['id']}", headers=h).status_code == 200
+        for path in ("", "/result", "/deck"):
+            r = client.get(f"/api/v1/updates/{job['id']}{path}", headers=bob)
+            assert r.status_code == 404, path
+        assert client.post(f"/api/v1/updates/{job['id']}/cancel", headers=bob).status_code == 404
+        assert client.get("/api/v1/updates", headers=bob).json()["items"] == []
+        assert [j["id"] for j in client.get("/api/v1/updates", headers=h).json()["items"]] == [job["id"]]
+        for model in (deck["ref"], deck["id"]):
+            r = client.post("/api/v1/updates", json={"model": model, "targets": TARGETS}, headers=bob)
+            assert fields(r) == {"model"} and "no uploaded model" in r.json()["detail"]
+
+
 def compute_canceled(client, job_id: int) -> bool:
     """A worker that finds the job canceled: its claim returns None."""
     return InferenceJobs(client.app.state.archive).claim(job_id, "w") is not None

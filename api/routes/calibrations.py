@@ -44,8 +44,10 @@ from api.routes.studies import _parse_spec as parse_spec
 from api.schemas import Page
 from api.settings import API_PREFIX, ApiSettings
 from api.spec_checks import check_cost, check_physical, check_references, check_sleds, check_unit_free_bounds
+from api.visibility import reader_of
+from archive import visibility as visibility_rules
 from archive.identity import sha256_hex
-from archive.inference import RERUNNABLE, InferenceJobs, InferenceRecord, JobStatus, dispatch, job_hash
+from archive.inference import RERUNNABLE, InferenceJobs, InferenceRecord, JobStatus, dispatch, job_hash, sees
 from archive.references import model_ref
 from archive.store import Archive, NotFoundError
 
@@ -88,12 +90,13 @@ class InferenceJob(BaseModel):
 @dataclass(frozen=True)
 class Kind:
     """One kind of inference job over HTTP: its name, its URL and how a submission is validated:
-    ``validate(archive, settings, document)`` → (the document to store, its title, rides for the quota)."""
+    ``validate(archive, settings, document, reader)`` → (the document to store, its title, rides for
+    the quota); ``reader``: whose models it may name (``api.visibility.reader_of``)."""
 
     name: str
     plural: str
     command: str  # the CLI command whose --json report the job's result is
-    validate: Callable[[Archive, ApiSettings, dict], tuple[dict, str | None, int]]
+    validate: Callable[[Archive, ApiSettings, dict, str | None], tuple[dict, str | None, int]]
     has_deck: bool = False
 
     @property
@@ -140,22 +143,27 @@ def owns(job: InferenceRecord, caller: Caller | None) -> bool:
     return caller is not None and (job.owner is None or job.owner == caller.owner)
 
 
-def get_job_record(archive: Archive, kind: Kind, job_id: int) -> InferenceRecord:
+def get_job_record(archive: Archive, kind: Kind, job_id: int, reader: str | None = None) -> InferenceRecord:
+    """The job, or 404 — for an id that is not a job of this kind and for one ``reader`` may not see."""
     try:
-        return InferenceJobs(archive).get(job_id, kind.name)
+        job = InferenceJobs(archive).get(job_id, kind.name)
     except NotFoundError:
-        raise not_found(f"no {kind.name} {job_id}") from None
+        job = None
+    if job is None or not sees(job, reader):
+        raise not_found(f"no {kind.name} {job_id}")
+    return job
 
 
 # --- submitting ---------------------------------------------------------------------------------------
 
 
 def submit_job(
-    kind: Kind, archive: Archive, celery, settings, document: dict, owner: str, key: str | None
+    kind: Kind, archive: Archive, celery, settings, document: dict, caller: Caller, key: str | None
 ) -> tuple[InferenceRecord, bool]:
     """The owner's job of this document, and whether it is answered as it was (replayed): new ones
     are created and published; a canceled or failed one runs again under its id."""
-    stored, title, rides = kind.validate(archive, settings, document)
+    owner = caller.owner
+    stored, title, rides = kind.validate(archive, settings, document, reader_of(settings, caller))
     jobs = InferenceJobs(archive)
     digest = job_hash(kind.name, stored)
     scoped = None if key is None else f"{kind.name}:{key}"  # the key names this kind's submission
@@ -213,7 +221,7 @@ def job_routes(router: APIRouter, kind: Kind) -> None:
         if not isinstance(document, dict):
             raise invalid_field("body", f"a {kind.name} document is a mapping, not a {type(document).__name__}")
         job, replayed = await run_in_threadpool(
-            submit_job, kind, archive, celery, settings, document, caller.owner, idempotency_key
+            submit_job, kind, archive, celery, settings, document, caller, idempotency_key
         )
         response.headers["Location"] = f"{kind.base}/{job.id}"
         response.headers["Retry-After"] = RETRY_AFTER_S
@@ -224,29 +232,35 @@ def job_routes(router: APIRouter, kind: Kind) -> None:
     def listing(
         request: Request,
         response: Response,
-        _: Reader,
+        caller: Reader,
         archive: ArchiveDep,
+        settings: SettingsDep,
         status: Annotated[JobStatus | None, Query()] = None,
         cursor: Cursor = None,
         limit: Limit = 100,
     ) -> Page[InferenceJob]:
         jobs = InferenceJobs(archive)
-        page = fetch(functools.partial(jobs.list, kind.name), status=status, cursor=cursor, limit=limit)
+        reader = reader_of(settings, caller)
+        page = fetch(functools.partial(jobs.list, kind.name), status=status, reader=reader, cursor=cursor, limit=limit)
         link_next(request, response, page.next_cursor)
         return Page[InferenceJob](items=[as_job(j, kind, full=False) for j in page.items], next_cursor=page.next_cursor)
 
-    def get(response: Response, caller: Reader, archive: ArchiveDep, job_id: ResourceId) -> InferenceJob:
-        job = get_job_record(archive, kind, job_id)
+    def get(
+        response: Response, caller: Reader, archive: ArchiveDep, settings: SettingsDep, job_id: ResourceId
+    ) -> InferenceJob:
+        job = get_job_record(archive, kind, job_id, reader_of(settings, caller))
         if job.status in (JobStatus.QUEUED, JobStatus.RUNNING):
             response.headers["Retry-After"] = RETRY_AFTER_S
         return as_job(job, kind, full=owns(job, caller), with_spec=True)
 
-    def result(request: Request, _: Reader, archive: ArchiveDep, job_id: ResourceId) -> Response:
-        job = get_job_record(archive, kind, job_id)
+    def result(
+        request: Request, caller: Reader, archive: ArchiveDep, settings: SettingsDep, job_id: ResourceId
+    ) -> Response:
+        job = get_job_record(archive, kind, job_id, reader_of(settings, caller))
         return finished_text(request, job, job.result, "application/json")
 
-    def cancel(caller: Writer, archive: ArchiveDep, job_id: ResourceId) -> InferenceJob:
-        job = get_job_record(archive, kind, job_id)
+    def cancel(caller: Writer, archive: ArchiveDep, settings: SettingsDep, job_id: ResourceId) -> InferenceJob:
+        job = get_job_record(archive, kind, job_id, reader_of(settings, caller))
         if job.owner is not None and job.owner != caller.owner:
             raise Problem(403, "Forbidden", f"only the {kind.name}'s owner may cancel it", kind="forbidden")
         if job.status in (JobStatus.SUCCEEDED, JobStatus.FAILED):
@@ -317,14 +331,18 @@ def finished_text(request: Request, job: InferenceRecord, text: str | None, medi
 # --- validating a calibration ---------------------------------------------------------------------
 
 
-def model_reference(archive: Archive, value: Any, field: str) -> Any:
-    """An uploaded model's id as its ``archive:<sha256>`` name (anything else as it is, for the checks)."""
+def model_reference(archive: Archive, value: Any, field: str, reader: str | None) -> Any:
+    """An uploaded model's id as its ``archive:<sha256>`` name (anything else as it is, for the
+    checks); a model ``reader`` may not see is, as for studies, no uploaded model."""
     if isinstance(value, bool) or not isinstance(value, int):
         return value
     try:
-        return model_ref(archive.get_model(value).content_hash)
+        record = archive.get_model(value)
     except NotFoundError:
-        raise invalid_field(field, f"no uploaded model {value}") from None
+        record = None
+    if record is None or not visibility_rules.sees_model(archive, record, reader):
+        raise invalid_field(field, f"no uploaded model {value}")
+    return model_ref(record.content_hash)
 
 
 def dotted(field: str) -> str:
@@ -332,7 +350,9 @@ def dotted(field: str) -> str:
     return re.sub(r"\[(\d+)\]", r".\1", field)
 
 
-def validate_calibration(archive: Archive, settings: ApiSettings, document: dict) -> tuple[dict, str | None, int]:
+def validate_calibration(
+    archive: Archive, settings: ApiSettings, document: dict, reader: str | None
+) -> tuple[dict, str | None, int]:
     from archive.materialize import ride_document
     from solver.ride.calibrate import Calibration, CalibrationSpec
     from solver.ride.errors import RideInputError
@@ -347,14 +367,15 @@ def validate_calibration(archive: Archive, settings: ApiSettings, document: dict
         ride = document["ride"] = dict(document["ride"])
         for field in ("model", "modal_model"):
             if field in ride:
-                ride[field] = model_reference(archive, ride[field], f"ride.{field}")
+                ride[field] = model_reference(archive, ride[field], f"ride.{field}", reader)
     try:
         spec = CalibrationSpec.model_validate({k: v for k, v in document.items() if k != "name"})
     except ValidationError as exc:
         raise invalid(pydantic_errors(exc), title=title) from None
-    check_references(archive, [spec.ride], RIDE_FIELDS)
+    check_references(archive, [spec.ride], RIDE_FIELDS, reader=reader)
     for j, case in enumerate(spec.cases or []):
-        check_references(archive, [case.ride], {k: f"cases.{j}.{v}" for k, v in RIDE_FIELDS.items()})
+        fields = {k: f"cases.{j}.{v}" for k, v in RIDE_FIELDS.items()}
+        check_references(archive, [case.ride], fields, reader=reader)
     for i, o in enumerate(spec.observations):
         if o.record is not None:
             raise invalid_field(f"observations.{i}.record.file", "a test record is read from the server's files by "

@@ -16,12 +16,13 @@ import re
 from fastapi import APIRouter, Request, Response
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from api.deps import ArchiveDep, Reader, ResourceId
+from api.deps import ArchiveDep, Reader, ResourceId, SettingsDep
 from api.problems import invalid, invalid_field, responses
 from api.problems import validation_errors as pydantic_errors
 from api.routes.calibrations import Kind, finished_text, get_job_record, job_routes, model_reference
 from api.settings import ApiSettings
 from api.spec_checks import check_references
+from api.visibility import reader_of
 from archive.store import Archive
 
 TITLE = "Invalid model update"
@@ -34,7 +35,9 @@ class UpdateRequest(BaseModel):
     name: str | None = None
 
 
-def validate_update(archive: Archive, settings: ApiSettings, document: dict) -> tuple[dict, str | None, int]:
+def validate_update(
+    archive: Archive, settings: ApiSettings, document: dict, reader: str | None
+) -> tuple[dict, str | None, int]:
     from archive.inference_run import structural_model
     from solver.fe.errors import ModelError
     from solver.fe.update import UpdateSpec, check_targets
@@ -43,8 +46,8 @@ def validate_update(archive: Archive, settings: ApiSettings, document: dict) -> 
         request = UpdateRequest.model_validate(document)
     except ValidationError as exc:
         raise invalid(pydantic_errors(exc), title=TITLE) from None
-    ref = model_reference(archive, request.model, "model")
-    check_references(archive, [{"model": ref}], {"model": "model"})
+    ref = model_reference(archive, request.model, "model", reader)
+    check_references(archive, [{"model": ref}], {"model": "model"}, reader=reader)
     try:
         spec = UpdateSpec.model_validate(request.targets)
     except ValidationError as exc:
@@ -88,8 +91,10 @@ job_routes(router, UPDATE)
                      "content": {"text/plain": {"schema": {"type": "string"}}}},
                304: {"description": "not modified"}, **responses(401, 404, 409, 422)},
 )  # fmt: skip
-def get_update_deck(request: Request, _: Reader, archive: ArchiveDep, job_id: ResourceId) -> Response:
+def get_update_deck(
+    request: Request, caller: Reader, archive: ArchiveDep, settings: SettingsDep, job_id: ResourceId
+) -> Response:
     """The updated deck (409 until the update has succeeded)."""
-    job = get_job_record(archive, UPDATE, job_id)
+    job = get_job_record(archive, UPDATE, job_id, reader_of(settings, caller))
     disposition = {"Content-Disposition": f'attachment; filename="update-{job_id}.bdf"'}
     return finished_text(request, job, job.output, "text/plain", **disposition)
