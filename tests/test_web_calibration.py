@@ -159,3 +159,27 @@ def viewer_entries(data_dir):
         return Jobs(backend).list()
     finally:
         backend.close()
+
+
+def test_the_panel_reads_the_jobs_over_http(tmp_path):
+    """Pointed at the API (``sledyne view --api``), the panel lists the jobs and shows an update's
+    report and deck as the API serves them."""
+    from service_support import api_client, upload_deck
+    from test_api_calibrations import compute
+
+    from web.backend.http import ApiBackend
+    from web.panels.calibration import Jobs
+
+    with api_client(tmp_path / "data") as (client, key, _):
+        deck = upload_deck(client, key)
+        job = client.post("/api/v1/updates", json={"model": deck["ref"], "targets": TARGETS, "name": "http"},
+                          headers={"X-API-Key": key}).json()  # fmt: skip
+        jobs = Jobs(ApiBackend("http://testserver", api_key=key, client=client))
+        (entry,) = jobs.list()
+        assert (entry.kind, entry.id, entry.name, entry.status) == ("update", job["id"], "http", "queued")
+        assert jobs.state(entry)[1:] == (None, None)
+        assert compute(client, job["id"])
+        state, report, text = jobs.state(jobs.list()[0])
+        assert state["status"] == "succeeded"
+        assert report == client.get(f"/api/v1/updates/{job['id']}/result").json()
+        assert text == client.get(f"/api/v1/updates/{job['id']}/deck").text
