@@ -60,6 +60,11 @@ def _print(r: dict) -> None:
         hi = f"{iv['high']:.6g}" + (" (bound)" if iv["high_at_bound"] else "")
         out.write(f"{p['path']:<24} estimate {p['estimate']:.6g}   interval [{lo}, {hi}]   "
                   f"(spec's value {p['initial']:.6g}, bounds {p['bounds']})\n")  # fmt: skip
+        d = p["interval_dispersed"]
+        lo = ("≤ " if d["low_at_bound"] else "") + f"{d['low']:.6g}"
+        hi = f"{d['high']:.6g}" + (" (bound)" if d["high_at_bound"] else "")
+        out.write(f"{'':<24} dispersion φ = {d['dispersion']:.3g}: interval with the threshold × max(1, φ) "
+                  f"[{lo}, {hi}]\n")  # fmt: skip
     out.write(f"log L = {r['log_likelihood']:.6g}\n\n")
     out.write(f"{'observation':<30}{'value':>12}{'ens. P5':>12}{'median':>12}{'P95':>12}{'percentile':>12}\n")
     for o in r["observations"]:

@@ -14,7 +14,7 @@ from scipy import stats
 
 from cli.main import main
 from solver.ride.calibrate import Calibration, CalibrationSpec, calibrate
-from solver.ride.calibrate_stats import CHI2_1_95, log_density, percentile_rank, profile_interval
+from solver.ride.calibrate_stats import CHI2_1_95, dispersion, log_density, percentile_rank, profile_interval
 from solver.ride.errors import RideInputError
 from solver.ride.formulation import prepare_ride
 from solver.ride.synthetic import thesis_like_sled
@@ -86,6 +86,11 @@ def test_synthetic_recovery_through_the_cli(sled_dir, synthetic_observations, ca
     ll = np.interp(np.log([iv["low"], iv["high"]]), np.log(prof["values"]), prof["log_likelihood"])
     assert np.all(2 * (r["log_likelihood"] - ll) == pytest.approx(CHI2_1_95, abs=0.6))
     assert p["interval"]["refined"] == ["low", "high"]
+    # medians of the model's own ensemble scatter less than its rides: φ < 1, the dispersed interval is
+    # the profile's own threshold (linearly interpolated, without the root finder)
+    d = p["interval_dispersed"]
+    assert d["dispersion"] < 1 and d["scale"] == 1.0
+    assert d["low"] == pytest.approx(iv["low"], rel=0.02) and d["high"] == pytest.approx(iv["high"], rel=0.02)
 
 
 def test_text_report(sled_dir, synthetic_observations, capsys):
@@ -108,6 +113,37 @@ def test_lognormal_estimator_is_its_definition():
             assert log_density(y, x, "lognormal") == pytest.approx(
                 stats.lognorm.logpdf(y, s=0.3, scale=math.e), abs=0.05
             )
+
+
+def test_robust_lognormal_is_its_definition_and_ignores_an_outlier():
+    rng = np.random.default_rng(9)
+    x = rng.lognormal(mean=1.0, sigma=0.3, size=20001)
+    logs = np.log(x)
+    q25, med, q75 = np.percentile(logs, [25, 50, 75])
+    s = (q75 - q25) / (stats.norm.ppf(0.75) - stats.norm.ppf(0.25))
+    for y in (1.5, math.e, 4.0):
+        expected = stats.norm.logpdf(math.log(y), med, s) - math.log(y)
+        assert log_density(y, x, "lognormal_robust") == pytest.approx(expected, rel=1e-12)
+        if y < 3:  # in the bulk, near the true density (the IQR's σ has about 2.7× the variance of the std's)
+            assert log_density(y, x, "lognormal_robust") == pytest.approx(
+                stats.lognorm.logpdf(y, s=0.3, scale=math.e), abs=0.05
+            )
+    ride = x[:100]  # an ensemble of the thesis example's size
+    bad = ride.copy()
+    bad[0] = 1e-6  # one ride's |θ̈| near zero at its peak
+    assert abs(log_density(4.0, bad, "lognormal_robust") - log_density(4.0, ride, "lognormal_robust")) < 0.05
+    assert abs(log_density(4.0, bad, "lognormal") - log_density(4.0, ride, "lognormal")) > 0.5
+
+
+def test_dispersion_is_the_mean_squared_z():
+    """Observations at μ ± σ of the log of their ensembles give φ = 1; at μ ± 3σ, 9."""
+    rng = np.random.default_rng(10)
+    samples = [rng.lognormal(0.5, 0.4, 300), rng.lognormal(2.0, 0.2, 300)]
+    mu = [np.log(x).mean() for x in samples]
+    sd = [np.log(x).std(ddof=1) for x in samples]
+    for k in (1.0, 3.0):
+        ys = [math.exp(mu[0] + k * sd[0]), math.exp(mu[1] - k * sd[1])]
+        assert dispersion(ys, samples) == pytest.approx(k * k, rel=1e-12)
 
 
 def test_kde_estimator_is_its_definition():

@@ -41,7 +41,14 @@ from solver.ride.calibrate_observe import (
     slipper_samples,
 )
 from solver.ride.calibrate_search import maximize, profile_likelihood
-from solver.ride.calibrate_stats import CHI2_1_95, log_density, percentile_rank, positive_sample
+from solver.ride.calibrate_stats import (
+    CHI2_1_95,
+    dispersion,
+    log_density,
+    percentile_rank,
+    positive_sample,
+    profile_interval,
+)
 from solver.ride.errors import RideInputError
 from solver.ride.spec import RideSpec
 
@@ -142,7 +149,7 @@ class CalibrationSpec(_Spec):
     parameters: list[ParameterSpec] = Field(min_length=1)
     observations: list[ObservationSpec] = Field(min_length=1)
     seed: int | None = Field(None, ge=0, description="the rails' seed for every candidate (default: the ride's)")
-    estimator: Literal["lognormal", "kde"] = "lognormal"
+    estimator: Literal["lognormal", "lognormal_robust", "kde"] = "lognormal"
     environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec, description="grms, srs: processing")
     optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
 
@@ -423,6 +430,9 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
                                                   strict=True)]  # fmt: skip
     ranks = [r["percentile"] for r in obs]
     ks = stats.kstest(ranks, "uniform")
+    phi = dispersion([v for v, _ in cal.observed], rec["samples"])
+    for r, pr in zip(results, profiles, strict=True):
+        r["interval_dispersed"] = _dispersed_interval(pr, r["estimate"], best_ll, phi)
     notes = list(rec["notes"]) + ([cal.seed_note] if cal.seed_note else [])
     for r in results:
         if not r["interval"]["contiguous"]:
@@ -473,6 +483,19 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
     }
 
 
+def _dispersed_interval(profile: dict, best: float, best_ll: float, phi: float) -> dict:
+    """The profile interval with the threshold scaled by φ = max(1, dispersion): quasi-likelihood's
+    correction for observations that scatter more than the model says (docs/calibration.md)."""
+    scale = max(1.0, phi)
+    iv = profile_interval(np.asarray(profile["values"]), np.asarray(profile["log_likelihood"]), best, best_ll,
+                          threshold=CHI2_1_95 * scale)  # fmt: skip
+    for end in ("low_bracket", "high_bracket"):
+        iv.pop(end)
+    return iv | {"dispersion": phi, "scale": scale,
+                 "method": "2·(log L_max − log L)/φ ≤ 3.84, φ = max(1, mean z²) at the estimate; the profile's "
+                 "points, linearly interpolated"}  # fmt: skip
+
+
 def _observation_report(o: ObservationSpec, value: float, source, x: np.ndarray, term: float) -> dict:
     q = np.percentile(x, [5, 50, 95])
     out = {"quantity": o.quantity, "slipper": o.slipper, "grid": o.grid, "case": o.case, "value": value,
@@ -491,6 +514,8 @@ def _observation_report(o: ObservationSpec, value: float, source, x: np.ndarray,
 def estimator_statement(estimator: str) -> str:
     density = {
         "lognormal": "a log-normal fit (mean and standard deviation, ddof 1, of the log of the ensemble's values)",
+        "lognormal_robust": "a robust log-normal fit (median and interquartile range / 1.349 of the log of the "
+        "ensemble's values)",
         "kde": "a Gaussian kernel density estimate of the log of the ensemble's values (Silverman's bandwidth)",
     }[estimator]
     return (f"log L = Σ over observations of log f(y), f the density of that quantity over the ensemble by "

@@ -5,6 +5,9 @@ Two estimators of the density of a positive quantity X from its ensemble sample 
 
 * ``lognormal``: log X ~ N(μ, σ²) with μ = mean(log x_i) and σ = std(log x_i, ddof = 1), so
   log f(y) = −log y − log σ − ½ log 2π − (log y − μ)² / (2σ²).
+* ``lognormal_robust``: the same family with μ = median(log x_i) and σ = IQR(log x_i) / (2 Φ⁻¹(0.75))
+  (the interquartile range of a normal is 1.349 σ), consistent for a log-normal sample and moved little
+  by a few extreme rides (a peak's |θ̈| near 0 puts one log far out and the sample's σ with it);
 * ``kde``: a Gaussian kernel density estimate of log X with Silverman's bandwidth
   h = 0.9 · min(s, IQR/1.34) · n^(−1/5) (s the sample's standard deviation, ddof = 1), carried back to X:
   log f(y) = −log y + log( (1/n) Σ φ((log y − log x_i)/h) / h ).
@@ -20,7 +23,8 @@ import math
 import numpy as np
 from scipy import special
 
-ESTIMATORS = ("lognormal", "kde")
+ESTIMATORS = ("lognormal", "lognormal_robust", "kde")
+IQR_PER_SIGMA = 2.0 * 0.6744897501960817  # 2 Φ⁻¹(0.75): a normal's interquartile range in σ
 CHI2_1_95 = 3.841458820694124  # χ²₁ 0.95 quantile: the profile-likelihood interval's threshold on 2·Δlog L
 
 
@@ -46,9 +50,12 @@ def log_density(y: float, sample: np.ndarray, estimator: str = "lognormal") -> f
         raise ValueError(f"observed value {y} is not positive")
     ly = math.log(y)
     logs = np.log(x)
-    if estimator == "lognormal":
-        mu = float(logs.mean())
-        sigma = float(logs.std(ddof=1))
+    if estimator in ("lognormal", "lognormal_robust"):
+        if estimator == "lognormal":
+            mu, sigma = float(logs.mean()), float(logs.std(ddof=1))
+        else:
+            q25, mu, q75 = (float(v) for v in np.percentile(logs, [25, 50, 75]))
+            sigma = (q75 - q25) / IQR_PER_SIGMA
         if sigma <= 0:
             return -math.inf
         return -ly - math.log(sigma) - 0.5 * math.log(2 * math.pi) - (ly - mu) ** 2 / (2 * sigma**2)
@@ -97,3 +104,14 @@ def profile_interval(values: np.ndarray, loglik: np.ndarray, best: float, best_l
     (lo, lo_open, lo_br), (hi, hi_open, hi_br) = ends
     return {"low": lo, "high": hi, "low_at_bound": lo_open, "high_at_bound": hi_open, "threshold": threshold,
             "contiguous": contiguous, "low_bracket": lo_br, "high_bracket": hi_br}  # fmt: skip
+
+
+def dispersion(observed, samples) -> float:
+    """φ = mean over the observations of z², z = (log y − μ)/σ with μ, σ the mean and standard deviation
+    (ddof 1) of the log of its ensemble's values: 1 on average where the model's distribution is the
+    observations' (E z² = 1), larger where they scatter more widely than it or lie together in a tail."""
+    z2 = []
+    for y, x in zip(observed, samples, strict=True):
+        logs = np.log(positive_sample(x))
+        z2.append(((math.log(y) - logs.mean()) / logs.std(ddof=1)) ** 2)
+    return float(np.mean(z2))
