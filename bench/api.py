@@ -110,6 +110,9 @@ class Stack:
         )
         if database_url:
             self.env["SLEDYNE_DATABASE_URL"] = database_url
+        # One owner submits for all the clients: its submission rate (60 a minute by default) would turn
+        # the load into 429s. Still counted in Redis on every submission, as in service, never reached.
+        self.env["SLEDYNE_SUBMIT_RATE"] = "1000000000"
         self._start([shutil.which("redis-server"), "--port", str(self.redis_port), "--bind", "127.0.0.1", "--save", "",
                      "--appendonly", "no"])  # fmt: skip
         self._start(
@@ -155,6 +158,29 @@ class Stack:
                     os.killpg(p.pid, signal.SIGKILL)
 
 
+def process_tree_cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process and its descendants (from /proc; 0 where there is none):
+    what the API spent, whatever else the machine was doing meanwhile."""
+    ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    children: dict[int, list[int]] = {}
+    times: dict[int, float] = {}
+    for entry in Path("/proc").iterdir() if Path("/proc").is_dir() else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(entry.name))
+        times[int(entry.name)] = (int(fields[11]) + int(fields[12])) / ticks
+    total, todo = 0.0, [pid]
+    while todo:
+        p = todo.pop()
+        total += times.get(p, 0.0)
+        todo += children.get(p, [])
+    return total
+
+
 def percentile(values: list[float], q: float) -> float:
     if not values:
         return float("nan")
@@ -180,7 +206,7 @@ async def load(
     one event loop."""
     import httpx
 
-    submit_ms, status_ms, finished, rides, errors, failures = [], [], [], [0], [0], []
+    submit_ms, status_ms, finished, rides, errors, failures = [], [], [], [0], {}, []
     deadline = time.monotonic() + seconds
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     async with httpx.AsyncClient(base_url=url, headers={"X-API-Key": key}, timeout=30, limits=limits) as client:
@@ -199,7 +225,7 @@ async def load(
                     continue
                 submit_ms.append(1e3 * (time.perf_counter() - t0))
                 if r.status_code != 202:
-                    errors[0] += 1
+                    errors[f"submit {r.status_code}"] = errors.get(f"submit {r.status_code}", 0) + 1
                     continue
                 job = r.json()
                 while time.monotonic() < deadline:
@@ -212,7 +238,7 @@ async def load(
                         continue
                     status_ms.append(1e3 * (time.perf_counter() - t0))
                     if r.status_code != 200:
-                        errors[0] += 1
+                        errors[f"status {r.status_code}"] = errors.get(f"status {r.status_code}", 0) + 1
                         continue
                     job = r.json()
                     if job["status"] in ("succeeded", "failed", "canceled"):
@@ -228,7 +254,7 @@ async def load(
         "status_ms": status_ms,
         "finished": finished,
         "rides": rides[0],
-        "errors": errors[0],
+        "errors": errors,
         "wall": wall,
     }
 
@@ -280,7 +306,9 @@ def load_processes(url, key, model, clients, seconds, poll, realizations, proces
         "status_ms": [x for p in parts for x in p["status_ms"]],
         "finished": [x for p in parts for x in p["finished"]],
         "rides": sum(p["rides"] for p in parts),
-        "errors": sum(p["errors"] for p in parts),
+        "errors": {
+            k: sum(p["errors"].get(k, 0) for p in parts) for k in sorted({k for p in parts for k in p["errors"]})
+        },
         "wall": max(p["wall"] for p in parts),
     }
 
@@ -351,8 +379,10 @@ def main(argv=None) -> int:
             through_queue(stack.url, stack.key, study(model, "warmup", realizations=2, chunk=2, duration=0.05), 120)
         )
 
+        api_cpu_before = process_tree_cpu_s(stack.procs[1].pid)
         result = load_processes(stack.url, stack.key, model, args.clients, args.seconds, args.poll,
                                 args.load_realizations, args.client_processes)  # fmt: skip
+        api_cpu = process_tree_cpu_s(stack.procs[1].pid) - api_cpu_before
         s, st = result["submit_ms"], result["status_ms"]
         out["load"] = {
             "seconds": result["wall"],
@@ -372,6 +402,9 @@ def main(argv=None) -> int:
             "jobs_succeeded": result["finished"].count("succeeded"),
             "rides_done": result["rides"],
             "errors": result["errors"],
+            # The API processes' CPU over the load phase per call answered: its cost, apart from waiting.
+            "api_cpu_s": api_cpu,
+            "api_cpu_ms_per_call": 1e3 * api_cpu / max(1, len(s) + len(st)),
         }
         out["load_average_after"] = os.getloadavg()
         if args.load_only:
@@ -442,7 +475,10 @@ def report(args, out: dict) -> int:
             f"  {name:<7} {c['calls']:>6} calls  {c['per_s']:>7.1f}/s  p50 {c['p50_ms']:>7.1f} ms  p99 {c['p99_ms']:>7.1f} ms"
         )
     print(
-        f"  jobs finished {ld['jobs_finished']} ({ld['jobs_succeeded']} succeeded), {ld['rides_done']} rides, {ld['errors']} errors"
+        f"  API CPU {ld['api_cpu_s']:.1f} s over the load phase, {ld['api_cpu_ms_per_call']:.1f} ms a call (submit and status)"
+    )
+    print(
+        f"  jobs finished {ld['jobs_finished']} ({ld['jobs_succeeded']} succeeded), {ld['rides_done']} rides, errors: {ld['errors'] or 'none'}"
     )
     if "queue" not in out:
         return 0
