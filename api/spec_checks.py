@@ -88,7 +88,9 @@ def check_references(
         if len(errors) >= 10:
             break
     if errors:
-        unique = {(e.field, e.detail.split(": ", 1)[-1]): e for e in errors}
+        unique: dict[tuple[str, str], FieldError] = {}
+        for e in errors:  # one error per field and problem, naming the first case that has it
+            unique.setdefault((e.field, e.detail.split(": ", 1)[-1]), e)
         raise invalid(list(unique.values()), title="Invalid study spec")
 
 

@@ -122,7 +122,7 @@ def test_a_private_model_is_its_owners_and_theirs_who_upload_it_too(guarded):
     r = client.post("/api/v1/studies", json=http_study(ref, realizations=1), headers=h["bob"])
     assert r.status_code == 422, r.text
     assert r.json()["errors"][0]["field"] == "base.model"
-    assert f"no uploaded model {digest}" in r.json()["errors"][0]["detail"]
+    assert r.json()["errors"][0]["detail"] == f"case 0: no uploaded model {digest}"  # the first case naming it
     # Bob uploads the same deck: the archive's model (Alice's, private), which he may read from now on.
     mine = client.post("/api/v1/models", content=DECK.read_bytes(),
                        headers=h["bob"] | {"Content-Type": "text/plain"}, params={"visibility": "shared"})  # fmt: skip
