@@ -1,8 +1,9 @@
 """Benchmark a 1-D ride calibration (printed, not a timed test; issue 16's target: 20 candidates × 500
 rides in ≤ 30 s on this machine).
 
-The calibration is examples/calibrate_thesis.yaml's (V_max of the bundled MX forebody sled from
-Table 2b at k = 96·10⁴, 2.001-s rides, SLEDYNE integrator), at ``--rides`` realizations per candidate.
+The calibration is examples/calibrate_thesis.yaml's k = 96·10⁴ case alone (V_max of the bundled MX
+forebody sled from that case's Table 2b and 3 values, 2.001-s rides, SLEDYNE integrator), at ``--rides``
+realizations per candidate.
 Prints:
 
 - the first evaluation (compiles or loads the kernel, reads and analyses the model): s;
@@ -58,7 +59,10 @@ def main() -> None:
         return coverage(a)
     doc = yaml.safe_load(SPEC.read_text())
     doc["ride"]["realizations"] = a.rides
-    doc.pop("cases", None)
+    doc.pop("cases", None)  # one case, k = 96·10⁴ (the ride's own): 20 × 500 rides in all
+    doc["observations"] = [
+        {k: v for k, v in o.items() if k != "case"} for o in doc["observations"] if o["case"] == "k96"
+    ]
     spec = CalibrationSpec.model_validate(doc)
     t0 = time.perf_counter()
     cal = Calibration(spec, SPEC.parent, threads=a.threads)
