@@ -105,11 +105,15 @@ def remove_leftovers() -> None:
             _ip("netns", "del", name[0], check=False)
 
 
+# A route's destination: "10.1.2.0/24 dev …", "local 10.1.2.1 dev … table local", "broadcast …".
+ROUTE = r"^(?:[a-z]+\s+)?(\d+\.\d+\.\d+\.\d+(?:/\d+)?)\s"
+
+
 def free_subnet() -> ipaddress.IPv4Network:
     """A private /24 (10.x.y.0, carved into one /30 per host) that no route of this machine covers."""
     used = [
         ipaddress.ip_network(m, strict=False)
-        for m in re.findall(r"^(\d+\.\d+\.\d+\.\d+(?:/\d+)?)", _ip("-4", "route", "show", "table", "all").stdout, re.M)
+        for m in re.findall(ROUTE, _ip("-4", "route", "show", "table", "all").stdout, re.MULTILINE)
     ]
     for attempt in range(200):
         candidate = ipaddress.ip_network(f"10.{200 + (os.getpid() + attempt) % 50}.{(attempt * 37) % 256}.0/24")
