@@ -231,6 +231,41 @@ def test_update_with_shapes_pairs_by_mac_and_recovers_factors():
     assert all(m["mac_final"] > 1 - 1e-10 for m in result.modes)
 
 
+def test_bundled_sled_six_modes_four_parameters_with_crossing_modes():
+    """The issue's case on the bundled deck (bench/update.py times it): face sheets, floor NSM and the
+    posts' area scaled by known factors; its first six modes as a survey gives them (frequencies, and
+    T1-T3 at 12 grids) are fitted back to 1e-6. Modes 5 and 6 lie 0.6 Hz apart in the truth and trade
+    places on the way: paired by frequency alone the fit stops 0.5-2 % off (asserted, so this case
+    keeps exercising the pairing), paired by MAC it reaches the truth."""
+    model = load_model(SLED)
+    names = [("PQUAD1", 1, "FACES"), ("PQUAD1", 2, "FACES"), ("PQUAD1", 1, "NSM"), ("PROD", 5, "A")]
+    params = [Parameter(c, i, f, (0.5, 2.0)) for c, i, f in names]
+    truth = np.array([1.2, 0.85, 1.1, 0.9])
+    true_modes = solve_modes(apply_factors(model, params, truth), 12)
+    grids = sorted(model.grid_index)[::4][:12]
+
+    def spec(with_shapes: bool) -> UpdateSpec:
+        modes = []
+        for j in range(6):
+            phi = true_modes.shapes[:, j]
+            shape = {
+                g: {c: float(phi[6 * model.grid_index[g] + i]) for i, c in enumerate(("T1", "T2", "T3"))} for g in grids
+            }
+            modes.append(
+                {"frequency_hz": float(true_modes.frequencies_hz[j])} | ({"shape": shape} if with_shapes else {})
+            )
+        return UpdateSpec(
+            modes=modes, parameters=[{"card": c, "id": i, "field": f, "bounds": [0.5, 2.0]} for c, i, f in names]
+        )
+
+    assert true_modes.frequencies_hz[5] - true_modes.frequencies_hz[4] < 1.0
+    by_mac = update_model(model, spec(True))
+    np.testing.assert_allclose(by_mac.factors, truth, rtol=1e-6)
+    assert all(m["mac_final"] > 1 - 1e-10 for m in by_mac.modes)
+    by_frequency = update_model(model, spec(False))
+    assert np.abs(by_frequency.factors / truth - 1).max() > 1e-3
+
+
 def test_unreachable_target_leaves_the_factor_on_its_bound():
     model = two_material_beam()
     f1 = solve_modes(model, 1).frequencies_hz[0]
