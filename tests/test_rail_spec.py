@@ -123,3 +123,14 @@ def test_bad_build_arguments():
         build_profile(spec, units="in-lbf-s")
     with pytest.raises(ValueError, match="unknown unit system"):
         build_profile(spec, velocity=1.0, duration=1.0, units="furlongs")
+
+
+def test_vmax_source_is_carried_into_the_notes():
+    """Where V_max comes from travels with it: the profile's notes say it beside the value (both kinds);
+    without a source the note is the value alone."""
+    for kind in ("montecarlo", "sledyne"):
+        spec = {"kind": kind, "vmax": 0.02, "seed": 3, "vmax_source": "inferred from a test"}
+        notes = build_profile(spec, velocity=24000.0, duration=0.01, units="in-lbf-s").notes
+        assert "vmax = 0.02 (model length): inferred from a test" in notes
+        bare = build_profile(spec | {"vmax_source": None}, velocity=24000.0, duration=0.01, units="in-lbf-s").notes
+        assert "vmax = 0.02 (model length)" in bare

@@ -62,8 +62,13 @@ SEED_DESCRIPTION = (
 )
 VMAX_DESCRIPTION = (
     "V_max, the normalizing maximum |V_i| of the measurement set, in the model's length unit: heights are "
-    "(V_i / V_max) * vmax. Required: the thesis does not give it. The bundled examples ASSUME "
-    f"{ASSUMED_VMAX_INCHES} in."
+    "(V_i / V_max) * vmax. Required: the thesis does not give it. The thesis examples use the value "
+    "inferred from the thesis's own tables (examples/calibrate_thesis.yaml); without a source "
+    f"(vmax_source) `sledyne profile` ASSUMES {ASSUMED_VMAX_INCHES} in."
+)
+VMAX_SOURCE_DESCRIPTION = (
+    "Where vmax comes from (a measurement, a calibration and its interval), in words: carried into the "
+    "profile's notes beside the value, so every result that rests on it says so."
 )
 
 
@@ -72,6 +77,11 @@ RAILS_DESCRIPTION = (
     "track 'rail', that every slipper rides."
 )
 Rails = Literal["dual", "monorail"]
+
+
+def _vmax_note(spec) -> str:
+    note = f"vmax = {spec.vmax:g} (model length)"
+    return f"{note}: {spec.vmax_source}" if spec.vmax_source else note
 
 
 class _Spec(BaseModel):
@@ -83,6 +93,7 @@ class SledyneProfileSpec(_Spec):
 
     kind: Literal["sledyne"] = Field("sledyne", description="Profile kind: the original SLEDYNE segment profile.")
     vmax: PositiveLength = Field(description=VMAX_DESCRIPTION)
+    vmax_source: str | None = Field(None, min_length=1, max_length=400, description=VMAX_SOURCE_DESCRIPTION)
     seed: int | None = Field(None, ge=0, description=SEED_DESCRIPTION)
     rails: Rails = Field(
         "dual", description=RAILS_DESCRIPTION + " A monorail's rail is drawn as the dual profile's right rail."
@@ -140,6 +151,7 @@ class MonteCarloProfileSpec(_Spec):
 
     kind: Literal["montecarlo"] = Field("montecarlo", description="Profile kind: Table 1 inverse-transform draws.")
     vmax: PositiveLength = Field(description=VMAX_DESCRIPTION)
+    vmax_source: str | None = Field(None, min_length=1, max_length=400, description=VMAX_SOURCE_DESCRIPTION)
     seed: int | None = Field(None, ge=0, description=SEED_DESCRIPTION)
     rails: Rails = Field("dual", description=RAILS_DESCRIPTION)
     correlation: Literal["slipper", "rail"] = Field(
@@ -515,7 +527,7 @@ def build_profile(
         notes.append(
             f"SLEDYNE profile (eqs. 42-43): {len(mset.segments)} segments, J = floor({len(mset.segments)} y + 1), {order}"
         )
-        notes.append(f"vmax = {spec.vmax:g} (model length)")
+        notes.append(_vmax_note(spec))
         return RailProfile("sledyne", grid.spacing, heights, rails, seeds, tuple(notes))
 
     if spec.kind == "montecarlo":
@@ -525,7 +537,7 @@ def build_profile(
         src = "Table 1 (thesis)" if spec.histogram is None else "a user histogram"
         per = spec.correlation if spec.rails == "dual" else "rail (a monorail)"
         notes.append(f"Monte Carlo profile: inverse transform of {src}, P_j = FREQ_j/{hist.total} exactly, per {per}")
-        notes.append(f"vmax = {spec.vmax:g} (model length)")
+        notes.append(_vmax_note(spec))
         return RailProfile("montecarlo", grid.spacing, heights, tracks, seeds, tuple(notes))
 
     # psd
