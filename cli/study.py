@@ -36,7 +36,9 @@ def register(sub) -> None:
     p.add_argument("spec", help="study spec (YAML/JSON; schema: sledyne schema study), or 'delete'")
     p.add_argument("study_id", nargs="?", metavar="ID", help="with 'delete': the study to delete")
     p.add_argument("--cancel", action="store_true", help="with 'delete': cancel a queued or running study first")
-    p.add_argument("--out", default=DEFAULT_DATA_DIR, help=f"archive directory (default {DEFAULT_DATA_DIR})")
+    p.add_argument(
+        "--out", default=None, help=f"archive directory (default: SLEDYNE_DATA_DIR, else {DEFAULT_DATA_DIR})"
+    )
     p.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: the CPU count; 0 = in this process)"
     )
@@ -132,6 +134,8 @@ def _progress(
 
 
 def run(args) -> int:
+    # The archive the service's commands (serve, worker, apikey) use when SLEDYNE_DATA_DIR is set.
+    args.out = args.out or os.environ.get("SLEDYNE_DATA_DIR") or DEFAULT_DATA_DIR
     if args.spec == DELETE:
         return delete(args)
     if args.study_id is not None:

@@ -344,8 +344,9 @@ def test_cli_study_delete_cancel_deletes_a_live_study(api, monkeypatch):
     client, alice, _, ref = api
     archive = client.app.state.archive
     monkeypatch.setenv("SLEDYNE_DATABASE_URL", archive.settings.database_url)
+    monkeypatch.setenv("SLEDYNE_DATA_DIR", str(archive.settings.data_dir))  # the archive, without --out
     job = submit(client, alice, http_study(ref, realizations=2)).json()
-    assert main(["study", "delete", str(job["id"]), "--cancel", "--out", str(archive.settings.data_dir)]) == 0
+    assert main(["study", "delete", str(job["id"]), "--cancel"]) == 0
     assert client.get(f"/api/v1/jobs/{job['id']}").status_code == 404
     assert archive.list_runs().items == []
 
