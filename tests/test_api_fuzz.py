@@ -166,3 +166,20 @@ def test_a_content_hash_of_digits_only_names_a_model_not_an_id(axes_api):
         r = client.request(method, f"/api/v1/models/{digits}{suffix}", headers=headers)
         assert r.status_code == 404, (method, suffix, r.text)
         assert r.json()["detail"] == f"no model {digits}"
+
+
+def test_nearly_all_the_modes_of_a_small_model_are_solved_not_a_500(axes_api):
+    """Found by the long OpenAPI fuzz: ``/modes?count=74`` of the bundled deck answered 500 (ARPACK
+    error -9999: asked for nearly as many roots as it has massive DOFs, it cannot build its basis).
+    Such a model is now solved dense; its first roots are ARPACK's (1e-9 relative; 1e-14 measured)."""
+    import numpy as np
+
+    client, headers, ref = axes_api
+    url = f"/api/v1/models/{ref.removeprefix('archive:')}/modes"
+    many = client.get(url, params={"count": 74}, headers=headers)
+    assert many.status_code == 200, many.text
+    few = client.get(url, params={"count": 20}, headers=headers).json()
+    doc = many.json()
+    assert len(doc["frequencies_hz"]) == 74
+    assert doc["orthogonality_error"] < 1e-10
+    np.testing.assert_allclose(doc["frequencies_hz"][:20], few["frequencies_hz"], rtol=1e-9, atol=1e-9)

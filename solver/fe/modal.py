@@ -142,6 +142,9 @@ def _window(K, M, want, sigma, f_min, f_max, n_mass, describe):
         want = min(2 * want, n_mass, n)  # the window holds more roots: ask for more
 
 
+DENSE_FALLBACK_DOFS = 3000  # a dense n × n solve of at most 72 MB when ARPACK fails
+
+
 def _eigsh(K, M, k, sigma, factor, n):
     if k >= n - 1 or n <= 60:
         return _dense(K, M, k, sigma, factor)
@@ -150,8 +153,12 @@ def _eigsh(K, M, k, sigma, factor, n):
         # bits would make rides differ too — results must be reproducible bit for bit.
         v0 = np.random.default_rng(0).standard_normal(n)
         return spla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=factor.operator(), tol=1e-12, v0=v0)
-    except spla.ArpackNoConvergence as exc:
-        raise ModelError(f"eigenvalue extraction did not converge ({exc})") from None
+    except spla.ArpackError as exc:  # ArpackNoConvergence too
+        # Asked for nearly as many roots as the operator's rank (the massive DOFs), ARPACK cannot
+        # build its Arnoldi basis (error -9999); a problem this size is solved dense instead.
+        if n <= DENSE_FALLBACK_DOFS:
+            return _dense(K, M, k, sigma, factor)
+        raise ModelError(f"eigenvalue extraction failed for {k} modes ({exc}); ask for fewer") from None
 
 
 def _dense(K, M, k, sigma, factor):
