@@ -6,7 +6,8 @@ peak_force | zdd | thetadd | strain_energy, slipper, value}`` in model units, or
 srs, grid, band_hz | frequency_hz, value | record}`` in g) and optionally ``cases`` (named overrides
 of the ride, each observation naming its ``case``), ``seed``, ``estimator`` (``lognormal`` or
 ``kde``), ``environment`` and ``optimizer``. Every candidate rides the same rails (common random
-numbers); prints the estimate, its profile-likelihood interval, each observation's percentile in the
+numbers); prints the estimate and its interval (the Monte Carlo adjusted profile's, or the raw
+profile likelihood's, as ``interval:`` says), the raw profile's, each observation's percentile in the
 calibrated ensemble and their Kolmogorov–Smirnov test (docs/calibration.md).
 """
 
@@ -48,6 +49,12 @@ def run(args) -> int:
     return 0
 
 
+def _interval(iv: dict) -> str:
+    lo = ("≤ " if iv["low_at_bound"] else "") + f"{iv['low']:.6g}"
+    hi = f"{iv['high']:.6g}" + (" (open)" if iv["high_at_bound"] else "")
+    return f"[{lo}, {hi}]"
+
+
 def _print(r: dict) -> None:
     out = sys.stdout
     cases = f" × {len(r['cases'])} cases" if r["cases"][0]["name"] is not None else ""
@@ -55,16 +62,18 @@ def _print(r: dict) -> None:
               f"(seed {r['seed']}), {r['elapsed_s']:.3g} s\n")  # fmt: skip
     out.write(f"estimator: {r['estimator']}\ninterval: {r['interval_method']}\n\n")
     for p in r["parameters"]:
-        iv = p["interval"]
-        lo = ("≤ " if iv["low_at_bound"] else "") + f"{iv['low']:.6g}"
-        hi = f"{iv['high']:.6g}" + (" (bound)" if iv["high_at_bound"] else "")
-        out.write(f"{p['path']:<24} estimate {p['estimate']:.6g}   interval [{lo}, {hi}]   "
+        out.write(f"{p['path']:<24} estimate {p['estimate']:.6g}   interval {_interval(p['interval'])}   "
                   f"(spec's value {p['initial']:.6g}, bounds {p['bounds']})\n")  # fmt: skip
+        m = p.get("mcap")
+        if m:
+            out.write(f"{'':<24} MCAP on {m['points']} points in [{m['window'][0]:.6g}, {m['window'][1]:.6g}]: "
+                      f"δ = {m['delta']:.3g}, SE_stat = {m['se_stat']:.3g}, SE_mc = {m['se_mc']:.3g} "
+                      f"({'log scale' if m['scale'] == 'log' else 'linear'})\n")  # fmt: skip
+            out.write(f"{'':<24} raw profile: estimate {p['estimate_profile']:.6g}, interval "
+                      f"{_interval(p['interval_profile'])}\n")  # fmt: skip
         d = p["interval_dispersed"]
-        lo = ("≤ " if d["low_at_bound"] else "") + f"{d['low']:.6g}"
-        hi = f"{d['high']:.6g}" + (" (bound)" if d["high_at_bound"] else "")
-        out.write(f"{'':<24} dispersion φ = {d['dispersion']:.3g}: interval with the threshold × max(1, φ) "
-                  f"[{lo}, {hi}]\n")  # fmt: skip
+        out.write(f"{'':<24} dispersion φ = {d['dispersion']:.3g}: raw profile interval with the threshold × "
+                  f"max(1, φ) {_interval(d)}\n")  # fmt: skip
     out.write(f"log L = {r['log_likelihood']:.6g}\n\n")
     out.write(f"{'observation':<30}{'value':>12}{'ens. P5':>12}{'median':>12}{'P95':>12}{'percentile':>12}\n")
     for o in r["observations"]:

@@ -58,6 +58,8 @@ parameters:
 estimator: lognormal
 optimizer:
   profile_points: 17                           # the profile-likelihood grid over the bounds
+  mcap_points: 25                              # the Monte Carlo adjusted profile's local grid (interval: auto
+                                               # picks it here: the raw profile is rough, docs/calibration.md)
 # Tischler (1980) Table 2b, Monte Carlo profile: the accelerations at each slipper's peak force, printed
 # in in/s²/1e5 (θ̈ in rad/s²/1e5), signed; the observations are their magnitudes in in/s² and rad/s²
 # (the sign of a peak's acceleration is the side of the impact, which the calibration does not model).

@@ -65,32 +65,39 @@ def synthetic_observations(sled_dir):
 
 def test_synthetic_recovery_through_the_cli(sled_dir, synthetic_observations, capsys):
     """Observations made by the model at V_max = 0.08 are calibrated back to it within 5 %, and the
-    95 % profile-likelihood interval contains it, inside the bounds."""
+    95 % interval contains it, inside the bounds. At 32 rides the raw profile is rough (its interval
+    is not contiguous), so interval: auto makes the headline the Monte Carlo adjusted profile's; the
+    raw profile's interval stays in the report and contains the truth too."""
     path = sled_dir / "calibrate.yaml"
     path.write_text(yaml.safe_dump(spec(synthetic_observations)))
     assert main(["calibrate", str(path), "--json", "--threads", "1"]) == 0
     r = json.loads(capsys.readouterr().out)
     p = r["parameters"][0]
     assert p["path"] == "profile.vmax" and p["initial"] == TRUE_VMAX
-    assert abs(p["estimate"] / TRUE_VMAX - 1) < 0.05
-    iv = p["interval"]
-    assert iv["low"] < TRUE_VMAX < iv["high"]
-    assert not iv["low_at_bound"] and not iv["high_at_bound"]
-    assert iv["low"] > 0.02 and iv["high"] < 0.3
+    assert r["interval_choice"] == "auto"
+    assert abs(p["estimate"] / TRUE_VMAX - 1) < 0.05 and abs(p["estimate_profile"] / TRUE_VMAX - 1) < 0.05
+    for iv in (p["interval"], p["interval_profile"]):
+        assert iv["low"] < TRUE_VMAX < iv["high"]
+        assert not iv["low_at_bound"] and not iv["high_at_bound"]
+        assert iv["low"] > 0.02 and iv["high"] < 0.3
+    if p["mcap"] is not None:  # the rule of interval: auto (docs/calibration.md)
+        assert not p["interval_profile"]["contiguous"] or p["interval"]["method"] == "mcap"
+        assert p["estimate"] == p["mcap"]["estimate"] and p["interval"]["threshold"] >= CHI2_1_95
     # medians sit near the middle of the calibrated ensemble
     assert all(0.3 <= o["percentile"] <= 0.8 for o in r["observations"])
     assert r["uniformity"]["n"] == 8 and 0 <= r["uniformity"]["p_value"] <= 1
     assert r["rails"]["common"] and r["seed"] == 3 and r["realizations"] == 32
-    # the interval's ends are where the profile crosses the χ²₁ threshold
+    # the raw interval's ends are where the profile crosses the χ²₁ threshold
+    raw = p["interval_profile"]
     prof = r["profiles"][0]
-    ll = np.interp(np.log([iv["low"], iv["high"]]), np.log(prof["values"]), prof["log_likelihood"])
-    assert np.all(2 * (r["log_likelihood"] - ll) == pytest.approx(CHI2_1_95, abs=0.6))
-    assert p["interval"]["refined"] == ["low", "high"]
+    ll = np.interp(np.log([raw["low"], raw["high"]]), np.log(prof["values"]), prof["log_likelihood"])
+    assert np.all(2 * (r["log_likelihood_profile"] - ll) == pytest.approx(CHI2_1_95, abs=0.6))
+    assert raw["refined"] == ["low", "high"]
     # medians of the model's own ensemble scatter less than its rides: φ < 1, the dispersed interval is
-    # the profile's own threshold (linearly interpolated, without the root finder)
+    # the raw profile's own threshold (linearly interpolated, without the root finder)
     d = p["interval_dispersed"]
     assert d["dispersion"] < 1 and d["scale"] == 1.0
-    assert d["low"] == pytest.approx(iv["low"], rel=0.02) and d["high"] == pytest.approx(iv["high"], rel=0.02)
+    assert d["low"] == pytest.approx(raw["low"], rel=0.02) and d["high"] == pytest.approx(raw["high"], rel=0.02)
 
 
 def test_text_report(sled_dir, synthetic_observations, capsys):

@@ -30,6 +30,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from scipy import stats
 
+from solver.ride.calibrate_mcap import mcap
 from solver.ride.calibrate_observe import (
     GRID_QUANTITIES,
     QUANTITIES,
@@ -141,6 +142,10 @@ class OptimizerSpec(_Spec):
     popsize: int = Field(6, ge=2, description="differential evolution: population per parameter")
     maxiter: int = Field(8, ge=1, description="differential evolution: generations")
     profile_points: int | None = Field(None, ge=3, description="profile grid points (default 25 for 1-D, 9 for more)")
+    mcap_points: int = Field(15, ge=0, description="MCAP: points of the local grid around the maximum (1-D)")
+    mcap_window: float = Field(100.0, gt=0, description="MCAP: the local grid spans the profile points within this "
+                               "many log L of the maximum, one profile grid step further each side")  # fmt: skip
+    mcap_span: float = Field(0.75, gt=0, le=1, description="MCAP: loess span (share of the points in each local fit)")
 
 
 class CalibrationSpec(_Spec):
@@ -150,6 +155,12 @@ class CalibrationSpec(_Spec):
     observations: list[ObservationSpec] = Field(min_length=1)
     seed: int | None = Field(None, ge=0, description="the rails' seed for every candidate (default: the ride's)")
     estimator: Literal["lognormal", "lognormal_robust", "kde"] = "lognormal"
+    interval: Literal["auto", "mcap", "profile"] = Field(
+        "auto",
+        description="the headline estimate and interval: mcap (the Monte Carlo adjusted profile, one "
+        "parameter), profile (the raw profile likelihood), auto (mcap for one parameter when the raw profile is "
+        "rough, else profile)",
+    )
     environment: EnvironmentSpec = Field(default_factory=EnvironmentSpec, description="grms, srs: processing")
     optimizer: OptimizerSpec = Field(default_factory=OptimizerSpec)
 
@@ -417,12 +428,29 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
     cal = Calibration(spec, base_dir, threads=threads, progress=progress)
     spec = cal.spec
     params = spec.parameters
+    if spec.interval == "mcap" and len(params) > 1:
+        raise RideInputError("interval", "mcap is built for one parameter: several parameters take interval: profile")
     best, best_ll = maximize(cal)
     cal.stage = "profile"
     n_points = spec.optimizer.profile_points or (25 if len(params) == 1 else 9)
     results, profiles, moved = profile_likelihood(cal, best, best_ll, n_points)
     if moved:
         best = [r["estimate"] for r in results]
+    raw_best, raw_ll = list(best), cal.loglik(best)
+    notes: list[str] = []
+    method = _profile_method(n_points, len(params))
+    if _wants_mcap(spec.interval, results, profiles):
+        cal.stage = "mcap"
+        adjusted = mcap_parameter(cal, 0, n_points)
+        if isinstance(adjusted, str):  # the points make no MCAP: the raw profile stays the headline
+            notes.append(f"{params[0].path}: no Monte Carlo adjusted profile ({adjusted}); the interval is the raw "
+                         "profile's")  # fmt: skip
+        else:
+            best = [adjusted["estimate"]]
+            results[0] |= {"estimate_profile": results[0]["estimate"], "interval_profile": results[0]["interval"],
+                           "estimate": adjusted["estimate"], "interval": adjusted["interval"], "mcap": adjusted}  # fmt: skip
+            method = MCAP_METHOD + "; the raw profile's interval: interval_profile (" + method + ")"
+            profiles[0] = _profile_points(cal, 0)
     best_ll = cal.loglik(best)
     rec = cal.evaluate(best)
     obs = [_observation_report(o, value, source, x, term)
@@ -431,28 +459,40 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
     ranks = [r["percentile"] for r in obs]
     ks = stats.kstest(ranks, "uniform")
     phi = dispersion([v for v, _ in cal.observed], rec["samples"])
-    for r, pr in zip(results, profiles, strict=True):
-        r["interval_dispersed"] = _dispersed_interval(pr, r["estimate"], best_ll, phi)
-    notes = list(rec["notes"]) + ([cal.seed_note] if cal.seed_note else [])
+    for r, pr, b in zip(results, profiles, raw_best, strict=True):
+        r.setdefault("estimate_profile", r["estimate"])
+        r.setdefault("interval_profile", r["interval"])
+        r.setdefault("mcap", None)
+        r["interval_dispersed"] = _dispersed_interval(pr, b, raw_ll, phi)
+    notes = list(rec["notes"]) + ([cal.seed_note] if cal.seed_note else []) + notes
     for r in results:
-        if not r["interval"]["contiguous"]:
-            notes.append(f"{r['path']}: the profile is rough (points outside the threshold lie between points inside "
-                         "it): the interval is their hull; a larger ensemble smooths the objective")  # fmt: skip
+        if not r["interval_profile"]["contiguous"]:
+            notes.append(f"{r['path']}: the raw profile is rough (points outside the threshold lie between points "
+                         "inside it): its interval is their hull" + ("" if r["mcap"] else
+                         "; a larger ensemble or interval: mcap smooths it"))  # fmt: skip
+        if r["mcap"] and r["mcap"]["window_edge"]:
+            notes.append(f"{r['path']}: the smoothed profile does not fall by δ inside the MCAP window at its "
+                         f"{' and '.join(r['mcap']['window_edge'])} end: that end is open (raise "
+                         "optimizer.mcap_window)")  # fmt: skip
     top = max(r["log_likelihood"] for r in cal.evaluations.values())
-    if top > best_ll + 1e-9:
+    if results[0]["mcap"]:
+        notes.append(f"the estimate is the smoothed profile's maximizer (MCAP); single evaluations reach log L "
+                     f"{top:.6g} against {best_ll:.6g} at the estimate: the Monte Carlo noise of the ensemble's "
+                     "likelihood, which the MCAP's regression measures (se_mc)")  # fmt: skip
+    elif top > best_ll + 1e-9:
         notes.append(f"a point evaluated while locating the interval has log L higher by {top - best_ll:.3g} "
                      "(a rough objective); the estimate is the search's")  # fmt: skip
     if moved:
-        notes.append("the profile grid found a higher likelihood than the search; the estimate is that grid point")
+        notes.append("the profile grid found a higher likelihood than the search; the raw estimate is that grid point")
     if any(o.quantity in GRID_QUANTITIES for o in spec.observations):
         notes.append("environment observations: " + "; ".join(cal.processing.statement().values()))
     return {
         "parameters": results,
         "log_likelihood": best_ll,
+        "log_likelihood_profile": raw_ll,
         "estimator": estimator_statement(spec.estimator),
-        "interval_method": f"profile likelihood: 2·(log L_max − log L) ≤ {CHI2_1_95:.2f} (χ²₁ 95 %), bracketed on "
-        f"{n_points} grid points over the bounds and each end located by Brent's root finder"
-        + ("" if len(params) == 1 else "; the other parameters re-optimized at every point"),
+        "interval_method": method,
+        "interval_choice": spec.interval,
         "observations": obs,
         "uniformity": {
             "test": "Kolmogorov-Smirnov, percentile ranks against U(0, 1)",
@@ -481,6 +521,81 @@ def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threa
         "notes": notes,
         "elapsed_s": time.perf_counter() - t0,
     }
+
+
+MCAP_METHOD = (
+    "Monte Carlo adjusted profile (Ionides et al. 2017, pomp's mcap): the profile's points on the search scale "
+    "smoothed by loess (local quadratic, span of the spec), the estimate its maximizer, the interval where it is "
+    "within δ = χ²₁(0.95)·(a·SE_mc² + ½) of its maximum, a the curvature and SE_mc the Monte Carlo standard "
+    "error of the maximizer from a weighted quadratic regression"
+)
+
+
+def _profile_method(n_points: int, n_params: int) -> str:
+    return (f"profile likelihood: 2·(log L_max − log L) ≤ {CHI2_1_95:.2f} (χ²₁ 95 %), bracketed on {n_points} grid "
+            "points over the bounds and each end located by Brent's root finder"
+            + ("" if n_params == 1 else "; the other parameters re-optimized at every point"))  # fmt: skip
+
+
+def _wants_mcap(choice: str, results: list[dict], profiles: list[dict]) -> bool:
+    """interval: mcap, or auto with one parameter whose raw profile is rough: its interval is not
+    contiguous, or fewer than ROUGH_INSIDE profile points lie strictly inside it (it rests on the
+    estimate's own spike, as on the thesis example)."""
+    if choice != "auto":
+        return choice == "mcap"
+    if len(results) != 1:
+        return False
+    iv = results[0]["interval"]
+    inside = sum(iv["low"] < v < iv["high"] and v != results[0]["estimate"] for v in profiles[0]["values"])
+    return not iv["contiguous"] or inside < ROUGH_INSIDE
+
+
+ROUGH_INSIDE = 3
+
+
+def _profile_points(cal, i: int) -> dict:
+    """Every evaluation as a point of parameter i's profile (one parameter: log L itself), sorted."""
+    pts = sorted((r["values"][i], r["log_likelihood"]) for r in cal.evaluations.values())
+    return {"path": cal.spec.parameters[i].path, "values": [float(v) for v, _ in pts],
+            "log_likelihood": [float(ll) for _, ll in pts]}  # fmt: skip
+
+
+def mcap_parameter(cal, i: int, n_points: int) -> dict | str:
+    """The MCAP of a one-parameter calibration: a local grid of ``mcap_points`` candidates on the search
+    coordinate over the window where the profile is within ``mcap_window`` log L of its maximum (one
+    profile grid step wider each side, inside the bounds), then ``mcap`` on every evaluated point in
+    the window, on the search scale (log θ for scale: log). A string says why there is none."""
+    p, opt = cal.spec.parameters[i], cal.spec.optimizer
+    pr = _profile_points(cal, i)
+    u = np.array([p.coordinate(v) for v in pr["values"]])
+    ll = np.asarray(pr["log_likelihood"])
+    finite = np.isfinite(ll)
+    near = u[finite & (ll >= ll[finite].max() - opt.mcap_window)]
+    step = 1.0 / (n_points - 1)
+    lo, hi = max(0.0, float(near.min()) - step), min(1.0, float(near.max()) + step)
+    for uk in np.linspace(lo, hi, opt.mcap_points) if opt.mcap_points else []:
+        cal.loglik([p.value(float(uk))])
+    pr = _profile_points(cal, i)
+    pts = [(v, y) for v, y in zip(pr["values"], pr["log_likelihood"], strict=True)
+           if lo - 1e-12 <= p.coordinate(v) <= hi + 1e-12 and np.isfinite(y)]  # fmt: skip
+    to_scale = (lambda v: math.log(v)) if p.scale == "log" else (lambda v: v)
+    back = (lambda z: math.exp(z)) if p.scale == "log" else (lambda z: z)
+    try:
+        m = mcap([y for _, y in pts], [to_scale(v) for v, _ in pts], span=opt.mcap_span)
+    except ValueError as exc:
+        return str(exc)
+    edge = [end for end, at in (("low", m["low_at_edge"]), ("high", m["high_at_edge"])) if at]
+    interval = {"low": back(m["low"]), "high": back(m["high"]), "threshold": 2.0 * m["delta"],
+                "low_at_bound": m["low_at_edge"], "high_at_bound": m["high_at_edge"],
+                "contiguous": m["contiguous"], "refined": [], "method": "mcap"}  # fmt: skip
+    return {"estimate": back(m["mle"]), "interval": interval, "scale": p.scale,
+            "window": [p.value(lo), p.value(hi)], "window_edge": [e for e in edge if (lo, hi)[e == "high"] not in (0.0, 1.0)],
+            "points": m["points"], "quadratic_points": m["quadratic_points"], "span": m["span"],
+            "delta": m["delta"], "se_stat": m["se_stat"], "se_mc": m["se_mc"], "se": m["se"], "a": m["a"], "b": m["b"],
+            "quadratic_max": back(m["quadratic_max"]), "residual_sd": m["residual_sd"],
+            "smoothed_max": m["smoothed_max"], "level": m["level"],
+            "note": "se_stat, se_mc, se, a, b on the search scale (log of the value for scale: log)",
+            "smoothed": {"values": [back(z) for z in m["grid"][::20]], "log_likelihood": [float(v) for v in m["smoothed"][::20]]}}  # fmt: skip
 
 
 def _dispersed_interval(profile: dict, best: float, best_ll: float, phi: float) -> dict:
