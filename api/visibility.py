@@ -76,3 +76,43 @@ def check_run(archive: Archive, settings: ApiSettings, caller: Caller | None, ru
 def study_in_path_visible(request: Request, caller: Reader, study_id: ResourceId) -> None:
     """A router dependency: the ``{study_id}`` of the path is a study the caller may see (404 otherwise)."""
     visible_study(request.app.state.archive, request.app.state.settings, caller, study_id)
+
+
+# The PATCH body, read here rather than by FastAPI: a body that is not JSON is then a 422 naming
+# ``body`` (FastAPI answers an undecodable body with a bare 400), as everywhere else in this API.
+CHANGE_BODY = {
+    "required": True,
+    "description": 'who may read it: {"visibility": "private"} or {"visibility": "shared"}',
+    "content": {
+        "application/json": {
+            "schema": {
+                "type": "object",
+                "properties": {"visibility": {"type": "string", "enum": ["private", "shared"]}},
+                "required": ["visibility"],
+                "additionalProperties": False,
+            }
+        }
+    },
+}
+_MAX_CHANGE_BYTES = 4096
+
+
+async def visibility_change(request: Request) -> str:
+    """The visibility a PATCH asks for (422 naming ``body`` or ``visibility`` otherwise)."""
+    import json
+
+    from pydantic import ValidationError
+
+    from api.documents import decode, read_body
+    from api.problems import invalid, validation_errors
+    from api.schemas import VisibilityChange
+
+    text = decode(await read_body(request, _MAX_CHANGE_BYTES, "a visibility change"))
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise invalid_field("body", f"not JSON: {exc}") from None
+    try:
+        return VisibilityChange.model_validate(value).visibility
+    except ValidationError as exc:
+        raise invalid(validation_errors(exc)) from None

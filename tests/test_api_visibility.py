@@ -183,3 +183,17 @@ def test_the_migration_shares_what_every_key_read_before(settings):
             assert c.execute(text("SELECT count(*) FROM model_readers")).scalar() == 0
     finally:
         engine.dispose()
+
+
+def test_a_patch_body_that_is_not_json_is_a_422_naming_body(tmp_path):
+    """Found by the long fuzz: FastAPI answered an undecodable PATCH body with a bare, undocumented 400."""
+    with api_client(tmp_path / "data") as (client, key, _):
+        model = upload_deck(client, key)
+        study = submit(client, {"X-API-Key": key}, http_study(model["ref"], realizations=1))
+        for url in (f"/api/v1/models/{model['id']}", f"/api/v1/studies/{study['id']}"):
+            headers = {"X-API-Key": key, "Content-Type": "application/json"}
+            for body, field in ((b"\xff\x1b\x07", "body"), (b"{", "body"), (b'{"visibility": 1}', "visibility")):
+                r = client.patch(url, content=body, headers=headers)
+                assert r.status_code == 422, (url, body, r.text)
+                assert [e["field"] for e in r.json()["errors"]] == [field]
+            assert client.patch(url, content=b"{", headers={"Content-Type": "application/json"}).status_code == 401

@@ -13,7 +13,7 @@ import re
 from pathlib import PurePath
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Path, Query, Request, Response
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
@@ -23,10 +23,18 @@ from api.modes import modal_model_modes, modes
 from api.negotiation import IMMUTABLE, choose, immutable, json_bytes
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import Problem, conflict, invalid_field, not_found, responses
-from api.schemas import ModelLinks, Page, SledModel, VisibilityChange
+from api.schemas import ModelLinks, Page, SledModel
 from api.settings import API_PREFIX
+from api.visibility import (
+    CHANGE_BODY,
+    OwnerQuery,
+    VisibilityQuery,
+    owner_filter,
+    reader_of,
+    sees_model,
+    visibility_change,
+)
 from api.visibility import DEFAULT as DEFAULT_VISIBILITY
-from api.visibility import OwnerQuery, VisibilityQuery, owner_filter, reader_of, sees_model
 from archive import visibility as visibility_rules
 from archive.identity import document_hash
 from archive.records import ModelRecord
@@ -216,9 +224,18 @@ def get_model(caller: Reader, archive: ArchiveDep, settings: SettingsDep, model_
     return as_resource(resolve(archive, model_id, settings, caller))
 
 
-@router.patch("/{model_id}", response_model=SledModel, responses=responses(401, 403, 404, 422))
+@router.patch(
+    "/{model_id}",
+    response_model=SledModel,
+    responses=responses(401, 403, 404, 413, 422),
+    openapi_extra={"requestBody": CHANGE_BODY},
+)
 def change_model(
-    change: VisibilityChange, caller: Writer, archive: ArchiveDep, settings: SettingsDep, model_id: ModelId
+    caller: Writer,  # first: a missing key is a 401 before the body is read
+    visibility: Annotated[str, Depends(visibility_change)],
+    archive: ArchiveDep,
+    settings: SettingsDep,
+    model_id: ModelId,
 ) -> SledModel:
     """Change who may read the model: ``{"visibility": "private" | "shared"}``; its owner only (403).
     Studies already submitted that name it keep riding it."""
@@ -226,7 +243,7 @@ def change_model(
     if record.owner != caller.owner:
         raise Problem(403, "Forbidden", "only the model's owner may change it", kind="forbidden")
     try:
-        visibility_rules.set_model_visibility(archive, record.id, change.visibility)
+        visibility_rules.set_model_visibility(archive, record.id, visibility)
     except NotFoundError:  # deleted meanwhile
         raise not_found(f"no model {model_id}") from None
     return as_resource(archive.get_model(record.id))

@@ -18,12 +18,15 @@ from __future__ import annotations
 
 import base64
 import binascii
+import functools
 import json
 import time
 from pathlib import Path
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Header, Query, Request, Response
+import anyio
+import anyio.to_thread
+from fastapi import APIRouter, Depends, Header, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
@@ -36,7 +39,7 @@ from api.jobs import job_of, job_status, run_error
 from api.keys import Caller
 from api.pagination import Cursor, Limit, fetch, link_next
 from api.problems import Problem, conflict, invalid, invalid_field, not_found, responses, validation_errors
-from api.schemas import Case, Job, Page, Run, Study, VisibilityChange
+from api.schemas import Case, Job, Page, Run, Study
 from api.settings import API_PREFIX
 from api.spec_checks import (
     axis_fields,
@@ -47,8 +50,16 @@ from api.spec_checks import (
     check_sleds,
     check_unit_free_bounds,
 )
+from api.visibility import (
+    CHANGE_BODY,
+    OwnerQuery,
+    VisibilityQuery,
+    owner_filter,
+    reader_of,
+    visibility_change,
+    visible_study,
+)
 from api.visibility import DEFAULT as DEFAULT_VISIBILITY
-from api.visibility import OwnerQuery, VisibilityQuery, owner_filter, reader_of, visible_study
 from archive import visibility as visibility_rules
 from archive.identity import document_hash
 from archive.identity import parse_document as parse_stored
@@ -130,13 +141,27 @@ async def submit_study(
         raise invalid_field(
             "body", f"a study spec is a mapping, not a {type(document).__name__}", title="Invalid study spec"
         )
-    study, replayed = await run_in_threadpool(
-        _submit, archive, celery, settings, document, caller, idempotency_key, visibility
-    )
+    submit = functools.partial(_submit, archive, celery, settings, document, caller, idempotency_key, visibility)
+    study, replayed = await anyio.to_thread.run_sync(submit, limiter=_submitting(request))
     _accepted(response, study)
     if replayed:
         response.headers["Idempotent-Replayed"] = "true"
     return await run_in_threadpool(job_of, archive, study)
+
+
+# A submission is CPU work in the thread pool (validation, planning, the sled's checks, its study
+# written: about 20 ms of CPU). A burst of clients submitting at once would take every thread of the
+# pool (40) and share the GIL 40 ways with the status polls queued behind them; a few submissions at
+# a time leave the pool's other threads to the polls, and the submissions themselves finish as soon.
+SUBMISSIONS_AT_ONCE = 2
+
+
+def _submitting(request: Request) -> anyio.CapacityLimiter:
+    """The application's submission limiter (made on first use: it belongs to the server's event loop)."""
+    limiter = getattr(request.app.state, "submission_limiter", None)
+    if limiter is None:
+        limiter = request.app.state.submission_limiter = anyio.CapacityLimiter(SUBMISSIONS_AT_ONCE)
+    return limiter
 
 
 def _parse_spec(text: str, fmt: str) -> Any:
@@ -307,15 +332,24 @@ def get_study(caller: Reader, archive: ArchiveDep, settings: SettingsDep, study_
     return as_study(record, with_spec=True, status=study_status(archive, record))
 
 
-@router.patch("/{study_id}", response_model=Study, responses=responses(401, 403, 404, 422))
+@router.patch(
+    "/{study_id}",
+    response_model=Study,
+    responses=responses(401, 403, 404, 413, 422),
+    openapi_extra={"requestBody": CHANGE_BODY},
+)
 def change_study(
-    change: VisibilityChange, caller: Writer, archive: ArchiveDep, settings: SettingsDep, study_id: ResourceId
+    caller: Writer,  # first: a missing key is a 401 before the body is read
+    visibility: Annotated[str, Depends(visibility_change)],
+    archive: ArchiveDep,
+    settings: SettingsDep,
+    study_id: ResourceId,
 ) -> Study:
     """Change who may read the study: ``{"visibility": "private" | "shared"}``; its owner only (403)."""
     study = visible_study(archive, settings, caller, study_id)
     check_owner(study, caller, "change")
     try:
-        visibility_rules.set_study_visibility(archive, study_id, change.visibility)
+        visibility_rules.set_study_visibility(archive, study_id, visibility)
     except NotFoundError:  # deleted meanwhile
         raise not_found(f"no study {study_id}") from None
     record = archive.get_study(study_id)
