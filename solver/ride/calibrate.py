@@ -9,9 +9,12 @@ case. Every candidate rides every case's ensemble on common random numbers — t
 every candidate and every case rides the same rail realizations (checked on every evaluation) — and
 scores the observations by log L = Σ_obs log f̂_obs(y_obs), f̂ the density of that quantity over its
 case's ensemble (``solver.ride.calibrate_stats``), the observations taken as independent. One
-parameter: a bounded scalar search (Brent); several: differential evolution with the seed. The
+parameter: a bounded scalar search (Brent); several: differential evolution with the seed. The raw
 interval is the profile likelihood's (2·Δlog L ≤ 3.84 on a grid over the bounds, the other
-parameters re-optimized at each point).
+parameters re-optimized at each point); log L is a Monte Carlo estimate, so for one parameter with a
+rough profile (``interval: auto``; or ``interval: mcap``) the headline estimate and interval are the
+Monte Carlo adjusted profile's (``solver.ride.calibrate_mcap``) on a local grid around the maximum,
+the raw ones kept beside them.
 
 ``calibrate(spec_dict, base_dir, threads=, progress=)`` is the entry point of the CLI and the API.
 """
