@@ -422,10 +422,10 @@ class Calibration:
 def calibrate(spec: CalibrationSpec | dict, base_dir: str | Path = ".", *, threads: int | None = None,
               progress: Callable[[dict], None] | None = None) -> dict:  # fmt: skip
     """The library's entry point (the CLI's and the API's): a spec (a parsed YAML/JSON dict or a
-    ``CalibrationSpec``) → the report (docs/calibration.md): estimate, profile-likelihood interval,
-    percentile ranks and their KS test. ``base_dir``: where the spec's relative paths (model, test
+    ``CalibrationSpec``) → the report (docs/calibration.md): estimate, interval (the MCAP's or the raw
+    profile's), the raw profile, percentile ranks and their KS test. ``base_dir``: where the spec's relative paths (model, test
     records) are. ``progress``, if given, is called after every new evaluation with
-    ``{"stage": "search" | "profile", "evaluations": n, "values": [...], "log_likelihood": float}``.
+    ``{"stage": "search" | "profile" | "mcap", "evaluations": n, "values": [...], "log_likelihood": float}``.
     Bad input raises ``RideInputError`` (a ValueError) whose ``field`` names the spec's field."""
     t0 = time.perf_counter()
     cal = Calibration(spec, base_dir, threads=threads, progress=progress)
