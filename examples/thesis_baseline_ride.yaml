@@ -7,9 +7,11 @@
 #
 # Units are the model's, in-lbf-s: lbf/in, in, in/s, s.
 # ASSUMED (not in the thesis): the sled model itself (examples/mx_forebody_a.md), the modal damping
-# ξ_j = 0.02, V_max = 0.1 in (solver.rail.table1.ASSUMED_VMAX_INCHES), the seed, no aerodynamic
-# loads (Holloman's thrust/drag/lift tables are not in the thesis; see `aero` below to add some),
-# and the initial state (at rest on the slippers).
+# ξ_j = 0.02, the seed, no aerodynamic loads (Holloman's thrust/drag/lift tables are not in the
+# thesis; see `aero` below to add some), and the initial state (at rest on the slippers).
+# V_max = 0.0243 in is INFERRED from the thesis's own tables (sledyne calibrate
+# examples/calibrate_thesis.yaml; docs/calibration.md), 95 % interval [0.0221, 0.0266] in,
+# on this reconstructed sled (solver.rail.table1.THESIS_VMAX_INCHES).
 formulation: thesis                          # the planar 1980 equations (bounce, pitch, modes)
 model: mx_forebody_a.bdf
 modes: 6
@@ -24,7 +26,8 @@ duration: 2.001                                # s
 gravity: true
 profile:
   kind: montecarlo                             # Table 1, drawn per slipper (the thesis)
-  vmax: 0.1                                    # in, ASSUMED
+  vmax: 0.0243                                 # in, INFERRED: vmax_source says from what
+  vmax_source: "inferred from the thesis's own tables (Tables 2b and 3 at three stiffnesses, on the reconstructed sled: examples/calibrate_thesis.yaml), 95 % interval [0.0221, 0.0266] in (Monte Carlo adjusted profile; docs/calibration.md)"
   correlation: slipper
   seed: 1980
 integrator:

@@ -4,9 +4,12 @@
 #
 #   .venv/bin/sledyne study examples/thesis_study.yaml
 #
-# ASSUMED (not in the thesis): the sled model (examples/mx_forebody_a.md), V_max = 0.1 in,
-# modal damping 0.02, no aerodynamic loads, the seed. The rail data are the RECONSTRUCTED Holloman
+# ASSUMED (not in the thesis): the sled model (examples/mx_forebody_a.md), modal damping 0.02,
+# no aerodynamic loads, the seed. The rail data are the RECONSTRUCTED Holloman
 # set (solver/data/holloman_reconstructed.json): the thesis's 430 measurements are not public.
+# V_max = 0.0243 in is INFERRED from the thesis's own tables (sledyne calibrate
+# examples/calibrate_thesis.yaml; docs/calibration.md), 95 % interval [0.0221, 0.0266] in,
+# on this reconstructed sled.
 name: thesis
 description: Tischler 1980 section V, six single rides (Tables 2a, 2b, 3a, 3b)
 base:
@@ -22,7 +25,7 @@ base:
   velocity: 24000.0
   duration: 2.001
   gravity: true
-  profile: {kind: montecarlo, vmax: 0.1, correlation: slipper}
+  profile: {kind: montecarlo, vmax: 0.0243, vmax_source: &vmax_source "inferred from the thesis's own tables (Tables 2b and 3 at three stiffnesses, on the reconstructed sled: examples/calibrate_thesis.yaml), 95 % interval [0.0221, 0.0266] in (Monte Carlo adjusted profile; docs/calibration.md)", correlation: slipper}
   integrator: {method: sledyne, steps_per_station: 10}
   initial: static
 grid:
@@ -32,8 +35,8 @@ grid:
   - name: profile
     path: profile
     values:
-      - {kind: sledyne, vmax: 0.1}
-      - {kind: montecarlo, vmax: 0.1, correlation: slipper}
+      - {kind: sledyne, vmax: 0.0243, vmax_source: *vmax_source}
+      - {kind: montecarlo, vmax: 0.0243, vmax_source: *vmax_source, correlation: slipper}
 realizations: 1
 seed: 1980
 tables: thesis

@@ -77,6 +77,26 @@ def test_assumed_vmax_is_converted_explicitly():
     assert assumed_vmax("mm-N-s") == pytest.approx(2.54)
 
 
+def test_the_thesis_examples_ride_the_inferred_vmax_and_say_so():
+    """Every profile of the thesis examples has THESIS_VMAX_INCHES (the calibration's estimate, inside
+    its own interval) and its source, which the rides' notes then carry."""
+    import yaml
+
+    from solver.rail.table1 import THESIS_VMAX_INCHES, THESIS_VMAX_INTERVAL_INCHES, THESIS_VMAX_SOURCE
+
+    lo, hi = THESIS_VMAX_INTERVAL_INCHES
+    assert lo <= THESIS_VMAX_INCHES <= hi
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    ride = yaml.safe_load((examples / "thesis_baseline_ride.yaml").read_text())
+    profiles = [ride["profile"]]
+    for name in ("thesis_study.yaml", "thesis_ensemble.yaml"):
+        study = yaml.safe_load((examples / name).read_text())
+        profiles += [study["base"]["profile"], *next(a["values"] for a in study["grid"] if a["path"] == "profile")]
+    assert len(profiles) == 7
+    for p in profiles:
+        assert (p["vmax"], p["vmax_source"]) == (THESIS_VMAX_INCHES, THESIS_VMAX_SOURCE)
+
+
 # --- the reconstruction ---------------------------------------------------------------------
 
 

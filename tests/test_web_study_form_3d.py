@@ -189,9 +189,9 @@ def test_a_thesis_choice_carries_no_lateral_field_and_builds_what_it_always_did(
     assert "rails" not in spec["base"]["profile"] and "alignment" not in spec["base"]["profile"]
     old = submit.build_spec(
         name="viewer study", slipper_grids=dict(GRIDS), stiffness=[9.6e5], gap=[0.125], speed=[24000.0],
-        duration=0.05, profile=form.profile.value, vmax=0.1, realizations=1, seed=None, modes=6,
+        duration=0.05, profile=form.profile.value, vmax=form.vmax.value, realizations=1, seed=None, modes=6,
         damping={"kind": "appendix_a", "bounce_ratio": 0.03, "pitch_ratio": 0.03}, modal_damping=0.02, gravity=True,
-        integrator={"method": "sledyne", "steps_per_station": 10.0},
+        integrator={"method": "sledyne", "steps_per_station": 10.0}, vmax_source=form.vmax_source.value,
     )  # fmt: skip
     assert spec == old  # the planar form's document, key for key
     form.formulation.value = COMPLETE

@@ -7,7 +7,10 @@ are the basis of the inverse-transform (Monte Carlo) profile. The data lives in
 ``solver/data/table1.json`` with its source; this module only loads and uses it.
 
 V_max is not in the thesis. It is an input of the histogram profile kinds, in the model's length
-unit; :data:`ASSUMED_VMAX_INCHES` is the value the examples use, an explicit **assumption**.
+unit. :data:`THESIS_VMAX_INCHES` is the value the thesis examples use, inferred from the thesis's
+own tables (``sledyne calibrate examples/calibrate_thesis.yaml``; docs/calibration.md), with its
+interval; :data:`ASSUMED_VMAX_INCHES` is what ``sledyne profile`` falls back on when none is given,
+an explicit **assumption**.
 """
 
 from __future__ import annotations
@@ -26,6 +29,20 @@ from solver.units import UnitSystem, unit_system
 #: the order of the thesis's 1/8-in slipper gap (half-gap 1/16 in) and of a surveyed rail's
 #: millimetre-level alignment tolerance, so the slippers do cross the gap.
 ASSUMED_VMAX_INCHES = 0.1
+
+#: V_max of the thesis examples, in inches: the calibration of examples/calibrate_thesis.yaml (the
+#: bundled reconstructed sled against Tables 2b and 3 at the three stiffnesses), its estimate and
+#: 95 % Monte Carlo adjusted profile interval as docs/calibration.md reports them (a lower bound on
+#: the uncertainty: the observations are not independent, and the estimate moved to 0.028 in with
+#: fewer local points). The examples' YAML states the same value and
+#: source (tests/test_rail_table1.py checks that they agree).
+THESIS_VMAX_INCHES = 0.0243
+THESIS_VMAX_INTERVAL_INCHES = (0.0221, 0.0266)
+THESIS_VMAX_SOURCE = (
+    "inferred from the thesis's own tables (Tables 2b and 3 at three stiffnesses, on the reconstructed "
+    f"sled: examples/calibrate_thesis.yaml), 95 % interval [{THESIS_VMAX_INTERVAL_INCHES[0]:g}, "
+    f"{THESIS_VMAX_INTERVAL_INCHES[1]:g}] in (Monte Carlo adjusted profile; docs/calibration.md)"
+)
 
 ASSUMED_VMAX_NOTE = (
     "V_max = 0.1 in is an ASSUMPTION (the thesis does not give V_max): it makes the normalized "

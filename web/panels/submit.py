@@ -25,6 +25,7 @@ from pathlib import PurePath
 
 import yaml
 
+from solver.rail.table1 import THESIS_VMAX_INCHES, THESIS_VMAX_SOURCE
 from web.backend.base import BackendError, JobState
 from web.form_text import number_list
 from web.panels import submit_spatial as spatial
@@ -34,7 +35,8 @@ from web.session import Session
 from web.slipper_grids import format_slippers, parse_slippers
 
 POLL_SECONDS = 0.5
-VMAX_NOTE = "V_max: the thesis does not give it; the bundled examples assume 0.1 in"
+VMAX_NOTE = "V_max: the thesis does not give it; the thesis examples infer it from its tables (in inches)"
+VMAX_SOURCE_NOTE = "where V_max comes from (vmax_source): carried into every ride's notes; empty: not stated"
 PROFILES = {
     "SLEDYNE segments (thesis §IV)": [{"kind": "sledyne"}],
     "Monte Carlo, per slipper (thesis Table 1)": [{"kind": "montecarlo", "correlation": "slipper"}],
@@ -93,13 +95,16 @@ def build_spec(
     gravity: bool = True,
     integrator: dict | None = None,
     spatial_choice: spatial.SpatialChoice | None = None,
+    vmax_source: str = "",
 ) -> dict:
     """The StudySpec document of the form (the model is filled in by the backend). ``damping``: the
     slippers' (``{"kind": "appendix_a", "bounce_ratio", "pitch_ratio"}`` or ``{"kind":
     "coefficients", "forward", "aft"}``; None: Appendix A's 0.03, 0.03); ``integrator``: the ride
     spec's (``{"method": "sledyne", "steps_per_station": 10}``, or ``converged`` with its tolerance);
-    ``spatial_choice``: the 3-D fields, which make it a complete-formulation study (None: thesis)."""
-    profiles = [dict(p, vmax=vmax) if p["kind"] != "psd" else dict(p) for p in PROFILES[profile]]
+    ``spatial_choice``: the 3-D fields, which make it a complete-formulation study (None: thesis);
+    ``vmax_source``: where V_max comes from, in the histogram profiles (empty: left out)."""
+    source = {"vmax_source": vmax_source.strip()} if vmax_source.strip() else {}
+    profiles = [dict(p, vmax=vmax, **source) if p["kind"] != "psd" else dict(p) for p in PROFILES[profile]]
     if spatial_choice is not None:
         profiles = [spatial.with_rails(p, spatial_choice) for p in profiles]
     base = {
@@ -168,6 +173,7 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
         vmax = next((p.get("vmax") for p in profiles if "vmax" in p), None)
         if vmax is not None:
             out["vmax"] = float(vmax)
+            out["vmax_source"] = next((p["vmax_source"] for p in profiles if p.get("vmax_source")), "")
     known = {p for _, _, p in SWEEPS} | {p for _, _, p in spatial.LATERAL_SWEEPS} | {"profile"}
     others = [n for n, a in swept.items() if a.get("path") not in known]
     left += [f"swept parameter {n}" for n in others]
@@ -212,7 +218,7 @@ def form_values(spec: dict) -> tuple[dict, list[str]]:
 
 def _profile_choice(profiles: list[dict]) -> str | None:
     def bare(p):  # the rails and alignment are the 3-D fields'
-        return {k: v for k, v in p.items() if k not in ("vmax", "seed", "rails", "alignment")}
+        return {k: v for k, v in p.items() if k not in ("vmax", "vmax_source", "seed", "rails", "alignment")}
 
     wanted = [bare(p) for p in profiles]
     return next((label for label, ps in PROFILES.items() if [bare(p) for p in ps] == wanted), None)
@@ -242,7 +248,8 @@ class SubmitPanel(Panel):
         self.profile = gui.add_dropdown(
             "Rail profile", tuple(PROFILES), initial_value="Monte Carlo, per slipper (thesis Table 1)"
         )
-        self.vmax = gui.add_number("V_max", 0.1, min=1e-6, step=0.01, hint=VMAX_NOTE)
+        self.vmax = gui.add_number("V_max", THESIS_VMAX_INCHES, min=1e-6, step=0.001, hint=VMAX_NOTE)
+        self.vmax_source = gui.add_text("V_max source", THESIS_VMAX_SOURCE, hint=VMAX_SOURCE_NOTE)
         self.spatial = spatial.SpatialFields(gui)
         self.duration = gui.add_number("Duration t_f [s]", 2.001, min=0.001, step=0.1)
         self.realizations = gui.add_number("Realizations per case", 1, min=1, max=100000, step=1)
@@ -287,8 +294,9 @@ class SubmitPanel(Panel):
     def _fields(self) -> list:
         return [
             self.name, self.slippers, self.stiffness, self.gap, self.speed, self.profile, self.vmax,
-            self.duration, self.realizations, self.seed, self.modes, self.damping, self.bounce_ratio,
-            self.pitch_ratio, self.forward, self.aft, self.modal_damping, self.gravity, self.integrator,
+            self.vmax_source, self.duration, self.realizations, self.seed, self.modes, self.damping,
+            self.bounce_ratio, self.pitch_ratio, self.forward, self.aft, self.modal_damping, self.gravity,
+            self.integrator,
             self.steps, self.tolerance, self.formulation, *self.spatial.controls(),
         ]  # fmt: skip
 
@@ -451,6 +459,7 @@ class SubmitPanel(Panel):
             duration=float(self.duration.value),
             profile=self.profile.value,
             vmax=float(self.vmax.value),
+            vmax_source=str(self.vmax_source.value),
             realizations=int(self.realizations.value),
             seed=int(self.seed.value) or None,
             modes=int(self.modes.value),
