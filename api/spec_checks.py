@@ -297,7 +297,7 @@ def _structural_model(path: str):
 def _mass_capacity(path: str, mtime_ns: int, held: tuple[tuple[int, str], ...]) -> int:
     """Free degrees of freedom with mass of the model (file and version) held at ``held``'s grids.
     Cached: it is the same answer for every case and every submission on the same archived model, and
-    assembling the model for it was most of a submission's time (70 of 110 ms a case on 2 cores)."""
+    assembling the model for it was half a submission's time (70 ms a case under the profiler)."""
     from solver.fe.assembly import assemble
     from solver.fe.constraints import build_constraints
 
