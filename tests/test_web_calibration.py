@@ -38,8 +38,12 @@ def data_dir(tmp_path_factory):
     return build_jobs(tmp_path_factory.mktemp("calibration-archive"))
 
 
+MCAP_JOB = "V_max, MCAP interval"
+
+
 def build_jobs(data: Path) -> Path:
-    """An archive with one calibration (V_max of a synthetic sled, four observations) and one update."""
+    """An archive with two calibrations of V_max of a synthetic sled (four observations, the raw
+    profile's interval; two observations, the Monte Carlo adjusted profile's) and one update."""
     archive = Archive.open(ArchiveSettings(data_dir=data))
     try:
         sled = archive.put_model(thesis_like_sled().model_dump_json(), "json", title="synthetic sled")
@@ -49,6 +53,9 @@ def build_jobs(data: Path) -> Path:
                                for q, s, v in (("zdd", "F1", 3.0e4), ("zdd", "A2", 2.0e4), ("peak_force", "F1", 2.5e4),
                                                ("peak_force", "A2", 2.0e4))]  # fmt: skip
         computed(archive, "calibration", doc, "V_max from four peaks")
+        mcap = calibration(model_ref(sled.content_hash), interval="mcap")  # the raw profile kept beside it
+        mcap["optimizer"] |= {"mcap_points": 8}
+        computed(archive, "calibration", mcap, MCAP_JOB)
         computed(archive, "update", {"model": model_ref(deck.content_hash), "targets": TARGETS}, "mode 1 to 100 Hz")
     finally:
         archive.close()
@@ -63,19 +70,28 @@ def panel(data_dir):
     backend.close()
 
 
-def report_of(backend, kind: str) -> dict:
-    job = next(j for j in InferenceJobs(backend.archive).list().items if j.kind == kind)
+def report_of(backend, kind: str, title: str | None = None) -> dict:
+    job = next(j for j in InferenceJobs(backend.archive).list().items
+               if j.kind == kind and (title is None or j.title == title))  # fmt: skip
     return json.loads(job.result)
+
+
+def choose(panel, kind: str, title: str | None = None) -> None:
+    label = next(e.label for e in panel.entries if e.kind == kind and (title is None or e.name == title))
+    panel.choices.refill(panel.picker, panel.picker.options, keep=label)
+    panel.show()
 
 
 def test_the_objective_and_the_observations_are_the_reports(panel):
     panel, backend = panel
-    assert [e.kind for e in panel.entries] == ["update", "calibration"]  # newest first
-    panel.choices.refill(panel.picker, panel.picker.options, keep=next(o for o in panel.picker.options if o.startswith("calibration")))  # fmt: skip
-    panel.show()
-    report = report_of(backend, "calibration")
+    assert [(e.kind, e.name) for e in panel.entries] == [
+        ("update", "mode 1 to 100 Hz"), ("calibration", MCAP_JOB), ("calibration", "V_max from four peaks")]  # fmt: skip
+    choose(panel, "calibration", "V_max from four peaks")
+    report = report_of(backend, "calibration", "V_max from four peaks")
     p = report["parameters"][0]
+    assert p["mcap"] is None  # the raw profile is the headline: the chart is the profile's, as before
     assert "succeeded" in panel.status.content
+    assert len(panel.first.handle.series) == 5 and "(the headline)" in panel.summary.content
     assert f"{p['estimate']:.4g}" in panel.summary.content
     objective = panel.first.handle
     x, profile, threshold, estimate, _ends = (np.asarray(c) for c in objective.data)
@@ -104,10 +120,67 @@ def test_the_objective_and_the_observations_are_the_reports(panel):
     assert f"{report['uniformity']['p_value']:.4g}" in panel.second_caption.content
 
 
+def test_the_mcap_objective_is_the_reports_smoothed_profile(panel):
+    """A report whose headline is the MCAP: the raw points as markers, the smoothed curve (the same
+    loess on the same points: it passes through the report's own samples of it), the cutoff
+    max − δ, the MCAP estimate on the curve's maximum and its interval's ends on the cutoff; the
+    table names the method and gives the raw profile's estimate and interval beside it."""
+    panel, backend = panel
+    choose(panel, "calibration", MCAP_JOB)
+    report = report_of(backend, "calibration", MCAP_JOB)
+    p = report["parameters"][0]
+    m = p["mcap"]
+    assert m is not None and p["interval"]["method"] == "mcap"
+    chart = panel.first.handle
+    x, raw, raw_mark, curve, cutoff, estimate, ends = (np.asarray(c) for c in chart.data)
+    labels = [s["label"] for s in chart.series]
+    assert "raw profile" in labels[1] and "smoothed profile" in labels[3] and "MCAP estimate" in labels[5]
+    # The raw points: every finite evaluation in the MCAP's window, at its log L, drawn as markers.
+    lo, hi = m["window"]
+    used = [(v, ll) for v, ll in zip(report["profiles"][0]["values"], report["profiles"][0]["log_likelihood"],
+                                      strict=True) if lo * (1 - 1e-9) <= v <= hi * (1 + 1e-9) and np.isfinite(ll)]  # fmt: skip
+    assert len(used) == m["points"]
+    shown = chart.series[1]["points"]["filter"]
+    assert {float(x[k]) for k in shown} == {v for v, _ in used}
+    for v, ll in used:
+        assert raw[int(np.searchsorted(x, v))] == pytest.approx(ll, abs=1e-12)
+    assert chart.series[1]["width"] == 0  # markers, no line
+    # The curve is the report's smoothed profile: the panel's smoother gives the report's own samples
+    # of it (calibrate_mcap's grid, every 20th point), and the drawn curve between them is that smoother's.
+    from web.panels.calibration import smoothed_profile
+
+    samples = m["smoothed"]
+    assert len(samples["values"]) >= 10
+    again = smoothed_profile(report, 0, samples["values"])
+    assert np.max(np.abs(again - samples["log_likelihood"])) < 1e-9
+    off_estimate = np.arange(x.size) != int(np.searchsorted(x, p["estimate"]))
+    assert np.array_equal(curve[off_estimate], smoothed_profile(report, 0, x)[off_estimate])
+    drawn = np.interp(np.log(samples["values"]), np.log(x), curve)  # 400+ points: linear between them
+    assert np.max(np.abs(drawn - samples["log_likelihood"])) < 1e-3  # ≈ a·h²/8 with h the grid step
+    assert x.size >= 400 and np.all(np.diff(x) > 0)
+    # The cutoff, the estimate and the interval's ends are the report's numbers.
+    assert np.all(cutoff == m["smoothed_max"] - m["delta"])
+    assert p["interval"]["threshold"] == pytest.approx(2 * m["delta"], rel=1e-12)
+    (k,) = chart.series[5]["points"]["filter"]
+    assert x[k] == p["estimate"] == m["estimate"] and estimate[k] == m["smoothed_max"]
+    low, high = chart.series[6]["points"]["filter"]
+    assert (x[low], x[high]) == (p["interval"]["low"], p["interval"]["high"])
+    for end in (low, high):  # located by Brent's root finder on the same curve: on the cutoff
+        assert ends[end] == pytest.approx(m["smoothed_max"] - m["delta"], abs=1e-9)
+    # The curve's maximum is the estimate's: no drawn point of the curve is above it.
+    assert curve.max() == pytest.approx(m["smoothed_max"], abs=1e-9)
+    (r,) = chart.series[2]["points"]["filter"]
+    assert x[r] == p["estimate_profile"] and raw_mark[r] == pytest.approx(report["log_likelihood_profile"], abs=1e-9)
+    # The table: the headline's method, the raw profile's estimate and interval beside it.
+    summary = panel.summary.content
+    assert "MCAP" in summary and f"{p['estimate']:.4g}" in summary and f"{p['estimate_profile']:.4g}" in summary
+    assert f"{p['interval_profile']['low']:.4g}" in summary and f"{m['delta']:.3g}" in summary
+    assert f"{m['delta']:.3g}" in panel.first_caption.content
+
+
 def test_an_update_shows_its_frequencies_and_offers_its_deck(panel):
     panel, backend = panel
-    panel.choices.refill(panel.picker, panel.picker.options, keep=next(o for o in panel.picker.options if o.startswith("update")))  # fmt: skip
-    panel.show()
+    choose(panel, "update")
     report = report_of(backend, "update")
     _x, target, initial, final = (np.asarray(c) for c in panel.first.handle.data)
     m = report["modes"][0]
@@ -134,18 +207,23 @@ def test_the_tab_in_a_browser(data_dir, tmp_path):
             page = headless.open_viewer(browser, viewer.url, viewport={"width": 1280, "height": 900})
             headless.dismiss_webgl_notice(page)
             headless.open_tab(page, "Calibration")
-            headless.choose(page, "Job", next(e.label for e in viewer_entries(data_dir) if e.kind == "calibration"))
+            headless.choose(page, "Job", next(e.label for e in viewer_entries(data_dir) if e.name == MCAP_JOB))
             page.get_by_text("Objective against profile.vmax").first.wait_for(timeout=60_000)
             page.wait_for_timeout(1000)
+            # The objective chart at the top of the panel's scroll: its caption, the chart, the legend.
+            page.get_by_text("the Monte Carlo adjusted profile (MCAP, the headline)").first.evaluate(
+                "e => e.scrollIntoView({block: 'start'})"
+            )
+            page.wait_for_timeout(500)
             titles = page.evaluate(
                 """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) =>
                     [(chart.root.querySelector('.u-title') || {}).textContent || '', chart.data[0].length])"""
             )
             drawn = dict(titles)
-            assert drawn["Observations on the calibrated distributions"] == 4 + 2  # the band's ends
-            assert drawn["Objective against profile.vmax"] >= 5
+            assert drawn["Observations on the calibrated distributions"] == 2 + 2  # two, and the band's ends
+            assert drawn["Objective against profile.vmax"] >= 400  # the smoothed curve's grid
             out = Path(os.environ.get("SLEDYNE_SCREENSHOT_DIR", tmp_path))
-            page.screenshot(path=str(out / "calibration-tab.png"), full_page=True)
+            page.screenshot(path=str(out / "viewer-calibration.png"))
             page.close()
     finally:
         viewer.stop()

@@ -117,6 +117,14 @@ def _fmt(x) -> str:
 
 
 def objective_chart(report: dict, i: int) -> ChartSpec:
+    """log L against parameter i: the MCAP's chart where the report has one for it (``mcap_chart``),
+    else the raw profile's (``profile_chart``)."""
+    if report["parameters"][i].get("mcap"):
+        return mcap_chart(report, i)
+    return profile_chart(report, i)
+
+
+def profile_chart(report: dict, i: int) -> ChartSpec:
     """log L against parameter i: the profile's points, the threshold log L_max − χ²₁(95 %)/2, the
     estimate and the interval's ends (on the profile, interpolated between its points)."""
     p, profile = report["parameters"][i], report["profiles"][i]
@@ -171,6 +179,103 @@ def objective_chart(report: dict, i: int) -> ChartSpec:
            "the interval (its hull is reported); a larger ensemble smooths it.")
         + (f" Shown: the points within {BELOW_MAX:g} of the maximum (drag to zoom); the profile goes on to the "
            f"bounds [{_fmt(p['bounds'][0])}, {_fmt(p['bounds'][1])}]." if clipped else "")
+    )  # fmt: skip
+    return ChartSpec(columns, series, axes, scales, f"Objective against {name}", caption)
+
+
+def mcap_used_points(report: dict, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """The profile points the MCAP smoothed: the finite ones inside its window (the report's
+    ``mcap.window``; ``calibrate.mcap_parameter``), sorted by value."""
+    m, profile = report["parameters"][i]["mcap"], report["profiles"][i]
+    x = np.asarray(profile["values"], float)
+    y = np.asarray(profile["log_likelihood"], float)
+    lo, hi = m["window"]
+    slack = 1e-9 * max(abs(lo), abs(hi))  # the window's ends are evaluated points, up to rounding
+    keep = np.isfinite(x) & np.isfinite(y) & (x >= lo - slack) & (x <= hi + slack)
+    return x[keep], y[keep]
+
+
+def smoothed_profile(report: dict, i: int, at) -> np.ndarray:
+    """The MCAP's smoothed profile (loess, its span) at the values ``at``: the same smoother on the
+    same points on the same scale (log of the value for scale: log) as the calibration's."""
+    from solver.ride.calibrate_mcap import loess_quadratic
+
+    m = report["parameters"][i]["mcap"]
+    x, y = mcap_used_points(report, i)
+    if x.size != m["points"]:
+        raise ValueError(f"the report's profile has {x.size} points in the MCAP window, the MCAP used {m['points']}")
+    scale = np.log if m.get("scale") == "log" else (lambda v: np.asarray(v, float))
+    return loess_quadratic(scale(x), y, scale(np.asarray(at, float)), span=float(m["span"]))
+
+
+MCAP_GRID = 400  # points of the smoothed curve drawn (evenly on the search scale)
+
+
+def mcap_chart(report: dict, i: int) -> ChartSpec:
+    """log L against parameter i for a report whose headline is the Monte Carlo adjusted profile: the
+    raw profile's points (markers), the smoothed profile on a fine grid over the points it used, the
+    cutoff max − δ, the MCAP estimate on the curve's maximum and the interval's ends on the cutoff,
+    and the raw profile's estimate."""
+    p = report["parameters"][i]
+    m, iv = p["mcap"], p["interval"]
+    log = p.get("scale") == "log"
+    used_x, used_y = mcap_used_points(report, i)
+    forward, back = (np.log, np.exp) if log else ((lambda v: v), (lambda v: v))
+    grid = back(np.linspace(forward(used_x.min()), forward(used_x.max()), MCAP_GRID))
+    marks = {"estimate": float(p["estimate"]), "low": float(iv["low"]), "high": float(iv["high"]),
+             "raw": float(p["estimate_profile"])}  # fmt: skip
+    xs = np.unique(np.concatenate([used_x, grid, list(marks.values())]))
+    # Points at one value (a candidate evaluated again) have the same log L: one marker each.
+    raw = np.interp(forward(xs), forward(used_x), used_y)
+    smooth = smoothed_profile(report, i, xs)
+    top, cutoff = float(m["smoothed_max"]), float(m["smoothed_max"]) - float(m["delta"])
+    at = {k: int(np.searchsorted(xs, v)) for k, v in marks.items()}
+    smooth[at["estimate"]] = top  # the curve's maximum, as the report gives it (located by Brent)
+    points = tuple(sorted({int(np.searchsorted(xs, v)) for v in used_x}))
+    name = p["path"]
+    level = 100 * float(m.get("level", 0.95))
+    raw_points = charts.dots(f"log L, raw profile ({used_x.size} evaluations)", "#1f77b4", size=6.0)
+    raw_points["points"]["filter"] = points
+    raw_mark = charts.dots(f"raw profile's estimate {_fmt(marks['raw'])}", "#1f77b4", size=12.0)
+    raw_mark["points"] |= {"fill": "#ffffff", "width": 2.0, "filter": (at["raw"],)}
+    curve = charts.line(f"smoothed profile (MCAP loess, span {m['span']:g})", "#ff7f0e", width=2.0)
+    estimate = charts.dots(f"MCAP estimate {_fmt(marks['estimate'])}", "#d62728", size=11.0)
+    estimate["points"]["filter"] = (at["estimate"],)
+    ends = charts.dots(f"{level:g} % MCAP interval [{_fmt(marks['low'])}, {_fmt(marks['high'])}]", "#2ca02c",
+                       size=10.0)  # fmt: skip
+    ends["points"]["filter"] = (at["low"], at["high"])
+    columns = [xs, raw, raw, smooth, np.full(xs.size, cutoff), smooth, smooth]
+    series = [charts.x_series(name), raw_points, raw_mark, curve,
+              charts.line(f"cutoff: smoothed max − δ (δ = {m['delta']:.3g})", "#555555", dash=(6, 4)), estimate,
+              ends]  # fmt: skip
+    highest = max(top, float(used_y.max()))
+    # x: the used points within BELOW_MAX of the maximum and one more on each side; y: down to
+    # BELOW_MAX below the highest point (a raw point may lie above the smoothed curve).
+    near = np.flatnonzero(used_y >= highest - BELOW_MAX)
+    x_lo = min(used_x[max(near[0] - 1, 0)], marks["low"])
+    x_hi = max(used_x[min(near[-1] + 1, used_x.size - 1)], marks["high"])
+    shown = (xs >= x_lo) & (xs <= x_hi)
+    lowest = max(float(min(raw[shown].min(), smooth[shown].min())), highest - BELOW_MAX)
+    scales = charts.scales()
+    scales["x"] = uplot.Scale(time=False, auto=False, range=(float(x_lo), float(x_hi)), **({"distr": 3} if log else {}))
+    scales["y"] = uplot.Scale(auto=False, range=(lowest - 0.5, highest + 0.05 * (highest - lowest) + 0.5))
+    axes = charts.axes(name, "log-likelihood", y_size=charts.y_axis_size(np.array([lowest, highest])))
+    axes[0]["space"] = charts.x_space(used_x)
+    if log:
+        ticks = log_ticks(float(x_lo), float(x_hi))
+        axes[0]["splits"], axes[0]["values"] = tuple(ticks), tuple(f"{t:g}" for t in ticks)
+    open_ends = [e for e in ("low", "high") if iv.get(f"{e}_at_bound")]
+    caption = (
+        f"<b>{html.escape(name)}</b>: the Monte Carlo adjusted profile (MCAP, the headline). Blue: log L at "
+        f"the {used_x.size} evaluated candidates it smoothed (window [{_fmt(m['window'][0])}, "
+        f"{_fmt(m['window'][1])}]; the hollow one the raw profile's estimate); orange: their loess smooth "
+        f"({'on log ' + html.escape(name) + ', ' if log else ''}span {m['span']:g}). Red: its maximizer, the "
+        f"estimate; green: the {level:g} % interval's ends, where the curve crosses the dashed cutoff max − δ, "
+        f"δ = χ²₁·(a·SE_mc² + ½) = {m['delta']:.3g} (the raw profile's {p['interval_profile']['threshold'] / 2:.3g} widened by the Monte "
+        f"Carlo error of the maximizer: SE_stat {_fmt(m['se_stat'])}, SE_mc {_fmt(m['se_mc'])}"
+        f"{' on the log scale' if log else ''})."
+        + (f" The {' and '.join(open_ends)} end is at the window's edge: open there." if open_ends else "")
+        + ("" if iv.get("contiguous", True) else " ⚠ The smoothed profile dips below the cutoff inside the interval.")
     )  # fmt: skip
     return ChartSpec(columns, series, axes, scales, f"Objective against {name}", caption)
 
@@ -283,15 +388,32 @@ def _table(header: list[str], rows: list[list[str]]) -> str:
     return f"{_TABLE}<tr>{head}</tr>{body}</table>"
 
 
+def _interval_text(iv: dict) -> str:
+    low = ("≤ " if iv.get("low_at_bound") else "") + _fmt(iv["low"])
+    high = _fmt(iv["high"]) + (" (bound)" if iv.get("high_at_bound") else "")
+    return f"[{low}, {high}]" + ("" if iv.get("contiguous", True) else " ⚠ hull")
+
+
+def headline_method(p: dict) -> str:
+    return "MCAP" if p.get("mcap") else "profile likelihood"
+
+
 def calibration_summary(report: dict) -> str:
     rows = []
     for p in report["parameters"]:
-        iv = p["interval"]
-        low = ("≤ " if iv.get("low_at_bound") else "") + _fmt(iv["low"])
-        high = _fmt(iv["high"]) + (" (bound)" if iv.get("high_at_bound") else "")
-        rows.append([html.escape(p["path"]), f"<b>{_fmt(p['estimate'])}</b>", f"[{low}, {high}]", _fmt(p["initial"]),
-                     f"[{_fmt(p['bounds'][0])}, {_fmt(p['bounds'][1])}]"])  # fmt: skip
-    params = _table(["parameter", "estimate", "95 % interval", "spec's value", "bounds"], rows)
+        raw_estimate, raw_iv = p.get("estimate_profile", p["estimate"]), p.get("interval_profile", p["interval"])
+        raw = f"{_fmt(raw_estimate)} {_interval_text(raw_iv)}" if p.get("mcap") else "(the headline)"
+        rows.append([html.escape(p["path"]), f"<b>{_fmt(p['estimate'])}</b>", _interval_text(p["interval"]),
+                     headline_method(p), raw, f"{_fmt(p['initial'])} [{_fmt(p['bounds'][0])}, {_fmt(p['bounds'][1])}]"])  # fmt: skip
+    params = _table(["parameter", "estimate", "95 % interval", "by", "raw profile: estimate [95 %]",
+                     "spec's value [bounds]"], rows)  # fmt: skip
+    mcaps = [(p["path"], p["mcap"]) for p in report["parameters"] if p.get("mcap")]
+    mcap_line = "".join(
+        f" <i>MCAP</i> ({html.escape(path)}): δ = {m['delta']:.3g}, SE_stat = {_fmt(m['se_stat'])}, SE_mc = "
+        f"{_fmt(m['se_mc'])}{' (log scale)' if m.get('scale') == 'log' else ''}, {m['points']} points "
+        f"({m['quadratic_points']} in the quadratic); raw profile's log L = {_fmt(report.get('log_likelihood_profile'))}."
+        for path, m in mcaps
+    )  # fmt: skip
     obs = _table(
         ["observation", "value", "ens. P5", "median", "P95", "percentile"],
         [[html.escape(observation_label(o)), _fmt(o["value"]), _fmt(o["ensemble_p5"]), _fmt(o["ensemble_median"]),
@@ -302,7 +424,7 @@ def calibration_summary(report: dict) -> str:
         f"{params}<div style='font-size:0.78em;margin:4px 0'>log L = {_fmt(report['log_likelihood'])} at the "
         f"estimate; {report.get('evaluations')} candidates × {report.get('rides_per_evaluation', report.get('realizations'))} "
         f"rides on common rails (seed {report.get('seed')}). <i>Estimator:</i> {html.escape(report.get('estimator', ''))}. "
-        f"<i>Interval:</i> {html.escape(report.get('interval_method', ''))}.</div>{obs}"
+        f"<i>Interval:</i> {html.escape(report.get('interval_method', ''))}.{mcap_line}</div>{obs}"
         + (f"<ul style='font-size:0.75em;margin:4px 0;padding-left:16px'>{notes}</ul>" if notes else "")
     )  # fmt: skip
 
