@@ -66,6 +66,139 @@ def table3_rows(thesis: dict, ours: dict) -> list[str]:
     return rows
 
 
+def ensemble_arrays(out: Path) -> dict[tuple[float, str], dict[str, np.ndarray]]:
+    """Per-ride arrays of the archive's newest study (``sledyne export --format hdf5``), by case, the
+    magnitudes the tables print: peak time, |z̈| and |θ̈| at each slipper's peak, strain energy;
+    diverged rides left out."""
+    import h5py
+
+    target = out / "thesis_ensemble.h5"
+    cmd = [sys.executable, "-m", "cli", "export", str(out), "--format", "hdf5", "--output", str(target)]
+    subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=True)
+    cases = {}
+    with h5py.File(target) as f:
+        order = [json.loads(f.attrs["slippers"]).index(s) for s in SLIPPERS]
+        for group in f.values():
+            parameters = json.loads(group.attrs["parameters"])
+            ok = group["status"][()] == 0
+            acc = np.abs(group["peak_accelerations"][()][ok][:, order])
+            cases[(parameters["k"], parameters["profile"]["kind"])] = {
+                "peak_time": group["peak_time"][()][ok][:, order],
+                "zdd": acc[..., 0] / 1e5,
+                "thetadd": acc[..., 1] / 1e5,
+                "strain_energy": group["strain_energy"][()][ok][:, order],
+            }
+    return cases
+
+
+def percentile_rank(values: np.ndarray, y: float) -> float:
+    """The mid-rank empirical CDF of ``values`` at y, in percent: 100·(#{x < y} + ½·#{x = y})/n."""
+    return 100.0 * (np.count_nonzero(values < y) + 0.5 * np.count_nonzero(values == y)) / values.size
+
+
+def _placed(values: np.ndarray, y: float, fmt: str, ranks: list) -> str:
+    """'y · median [P5–P95] · y's percentile' for one table cell; (rank, y / median) kept in ``ranks``."""
+    p5, p50, p95 = np.percentile(values, [5, 50, 95])
+    ranks.append((percentile_rank(values, y), y / p50))
+    return f"{y:{fmt}} · {p50:{fmt}} [{p5:{fmt}}–{p95:{fmt}}] · {ranks[-1][0]:.0f} %"
+
+
+def table2_distribution_rows(thesis: dict, runs: dict, profile: str, key: str, ranks: dict) -> list[str]:
+    rows = [
+        "| kA = kF | slipper | peak time (s) | \\|z̈\\| (in/s²/1e5) | \\|θ̈\\| (rad/s²/1e5) |",
+        "|---|---|---|---|---|",
+    ]
+    for k in K_VALUES:
+        case = runs[(k, profile)]
+        for i, s in enumerate(SLIPPERS):
+            t_row = thesis[key][str(int(k))][s]
+            cells = [
+                _placed(case[q][:, i], abs(y), fmt, ranks.setdefault(q, []))
+                for q, y, fmt in (
+                    ("peak_time", t_row[0], ".3f"),
+                    ("zdd", t_row[1], ".3f"),
+                    ("thetadd", t_row[2], ".4f"),
+                )
+            ]
+            rows.append(f"| {k:.3g} | {s} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def table3_distribution_rows(thesis: dict, runs: dict, ranks: dict) -> list[str]:
+    t3 = thesis["table3_total_strain_energy_in_lb"]
+    rows = ["| kA = kF | slipper | SLEDYNE profile | Monte Carlo profile |", "|---|---|---|---|"]
+    for k in K_VALUES:
+        for i, s in enumerate(SLIPPERS):
+            cells = [
+                _placed(runs[(k, p)]["strain_energy"][:, i], t3[str(int(k))][i], ".0f", ranks.setdefault(p, []))
+                for p in ("sledyne", "montecarlo")
+            ]
+            rows.append(f"| {k:.3g} | {s} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def band_summary(ranks: dict[str, list[tuple[float, float]]], names: dict[str, str]) -> list[str]:
+    """Per quantity and in all: how many thesis values fall inside our 5–95 % band, and the thesis
+    value over our median (the medians side by side, as one ratio a row)."""
+    lines, inside, total = [], 0, 0
+    for q, rows in ranks.items():
+        r, ratio = np.asarray(rows).T
+        n_in = int(np.count_nonzero((r >= 5) & (r <= 95)))
+        inside, total = inside + n_in, total + r.size
+        lines.append(
+            f"- {names[q]}: {n_in} of {r.size} inside the 5–95 % band; their percentiles' median "
+            f"{np.median(r):.0f} % (50 % if our ensemble were theirs); thesis ÷ our median: median "
+            f"{np.median(ratio):.2f} (rows {ratio.min():.2g}–{ratio.max():.2g})"
+        )
+    lines.append(f"- in all: {inside} of {total} ({100 * inside / total:.0f} %; 90 % expected if the models agreed)")
+    return lines
+
+
+def distribution_section(thesis: dict, runs: dict, vmax_label: str) -> list[str]:
+    names = {"peak_time": "peak time", "zdd": "|z̈| at the peak", "thetadd": "|θ̈| at the peak"}
+    r2a, r2b, r3 = {}, {}, {}
+    text = [
+        "## In distribution: each thesis value placed in our 1,000-ride ensemble",
+        "",
+        f"The thesis's single rides are one draw each from a distribution; ours are 1,000 draws a case "
+        f"(`examples/thesis_ensemble.yaml`, V_max = {vmax_label}). Each cell: the thesis's value · our median "
+        "[5th–95th percentile] · the thesis value's percentile in our ensemble (mid-rank empirical CDF, "
+        "diverged rides left out). Accelerations are magnitudes (a peak's sign is the side of the impact).",
+        "Until V_max was inferred from these tables (docs/calibration.md) the examples assumed 0.1 in, and our",
+        "strain energies were 10-100× the thesis's (U grows as V_max²); the calibration fits all of Table 2b",
+        "and Table 3 at once, so no one table is expected to sit at 50 %.",
+        "",
+        "### Table 2a (original SLEDYNE profile)",
+        "",
+        *table2_distribution_rows(thesis, runs, "sledyne", "table2a_sledyne_profile", r2a),
+        "",
+        *band_summary(r2a, names),
+        "",
+        "### Table 2b (Monte Carlo profile)",
+        "",
+        *table2_distribution_rows(thesis, runs, "montecarlo", "table2b_monte_carlo_profile", r2b),
+        "",
+        *band_summary(r2b, names),
+        "",
+        "### Table 3 (total strain energy, in-lb; its profile is uncertain, so both are shown)",
+        "",
+        *table3_distribution_rows(thesis, runs, r3),
+        "",
+        *band_summary(r3, {"sledyne": "against the SLEDYNE profile", "montecarlo": "against the Monte Carlo profile"}),
+        "",
+    ]
+    return text
+
+
+def vmax_label() -> str:
+    """The ensemble's V_max and where it comes from, as its spec states them."""
+    import yaml
+
+    profile = yaml.safe_load((ROOT / "examples" / "thesis_ensemble.yaml").read_text())["base"]["profile"]
+    source = profile.get("vmax_source")
+    return f"{profile['vmax']:g} in" + (f", {source}" if source else ", ASSUMED")
+
+
 def mean_of(case: dict, quantity: str) -> float:
     return float(np.mean([case["statistics"][f"{s}.{quantity}"]["mean"] for s in SLIPPERS]))
 
@@ -168,12 +301,13 @@ def main() -> None:
         out = Path(args.out or tmp)
         single = by_case(run_study("thesis_study.yaml", out))
         ensemble = by_case(run_study("thesis_ensemble.yaml", out))
+        runs = ensemble_arrays(out)  # the newest study: the ensemble
     text = [
         "# Our thesis study beside Tischler (1980) (generated by docs/make_thesis_comparison.py)",
         "",
         "What differs, so that numbers are not expected to agree: the sled is a reconstruction (the thesis's",
         "drawing is lost; `examples/mx_forebody_a.md`), its mode 3 is torsion where the thesis's was bending;",
-        "the rails come from a RECONSTRUCTED measurement set with an assumed V_max = 0.1 in; CDC's RANF stream",
+        f"the rails come from a RECONSTRUCTED measurement set with V_max = {vmax_label()}; CDC's RANF stream",
         "cannot be reproduced, so our random rails are other rails; aerodynamic loads are absent (Holloman's",
         "tables are not in the thesis). The comparison is of magnitudes and trends.",
         "",
@@ -207,6 +341,7 @@ def main() -> None:
         "",
         *conclusions(single, ensemble),
         "",
+        *distribution_section(thesis, runs, vmax_label()),
     ]
     path = ROOT / "docs" / "thesis-comparison.md"
     kept = _conclusion2_section(path)  # docs/make_conclusion2.py's section, not regenerated here
