@@ -178,6 +178,24 @@ def test_the_mcap_objective_is_the_reports_smoothed_profile(panel):
     assert f"{m['delta']:.3g}" in panel.first_caption.content
 
 
+def test_an_mcap_whose_points_cannot_be_recounted_draws_the_reports_samples(panel):
+    """Where the profile's points in the window are not the MCAP's count (a report edited, or from
+    other code), the curve is the report's own samples, interpolated, and the caption says so."""
+    from web.panels.calibration import objective_chart
+
+    _, backend = panel
+    report = report_of(backend, "calibration", MCAP_JOB)
+    m = report["parameters"][0]["mcap"]
+    m["points"] += 1
+    spec = objective_chart(report, 0)
+    x, curve = spec.columns[0], spec.columns[3]
+    samples = m["smoothed"]
+    expected = np.interp(np.log(x), np.log(samples["values"]), samples["log_likelihood"])
+    k = int(np.searchsorted(x, report["parameters"][0]["estimate"]))
+    assert np.array_equal(np.delete(curve, k), np.delete(expected, k))
+    assert "report's samples" in spec.caption
+
+
 def test_an_update_shows_its_frequencies_and_offers_its_deck(panel):
     panel, backend = panel
     choose(panel, "update")

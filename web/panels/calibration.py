@@ -7,6 +7,10 @@
   calibrated ensemble's distributions: each observation's percentile rank in the ensemble of its
   quantity, against the ensemble's 5–95 % band and median, with the Kolmogorov–Smirnov test of the
   ranks (a calibrated model that explains the observations puts them anywhere in the band, evenly).
+  Where the headline is the Monte Carlo adjusted profile (the report's ``mcap``): the raw profile's
+  points as markers, the smoothed profile (the calibration's loess, re-evaluated on a fine grid over
+  the points it smoothed), the cutoff max − δ, the MCAP estimate and interval; the table says which
+  method gave the headline and gives the raw profile's estimate and interval beside it.
 * An update: each parameter's initial value, estimate and factor; each target's frequency beside
   the model's initial and final ones, and the MAC of its shape where one was given; the updated deck
   to download.
@@ -227,7 +231,12 @@ def mcap_chart(report: dict, i: int) -> ChartSpec:
     xs = np.unique(np.concatenate([used_x, grid, list(marks.values())]))
     # Points at one value (a candidate evaluated again) have the same log L: one marker each.
     raw = np.interp(forward(xs), forward(used_x), used_y)
-    smooth = smoothed_profile(report, i, xs)
+    try:
+        smooth, sampled = smoothed_profile(report, i, xs), False
+    except ValueError:  # the window's points are not the ones it smoothed: draw the report's samples
+        carried = m["smoothed"]
+        smooth = np.interp(forward(xs), forward(np.asarray(carried["values"])), carried["log_likelihood"])
+        sampled = True
     top, cutoff = float(m["smoothed_max"]), float(m["smoothed_max"]) - float(m["delta"])
     at = {k: int(np.searchsorted(xs, v)) for k, v in marks.items()}
     smooth[at["estimate"]] = top  # the curve's maximum, as the report gives it (located by Brent)
@@ -276,6 +285,8 @@ def mcap_chart(report: dict, i: int) -> ChartSpec:
         f"{' on the log scale' if log else ''})."
         + (f" The {' and '.join(open_ends)} end is at the window's edge: open there." if open_ends else "")
         + ("" if iv.get("contiguous", True) else " ⚠ The smoothed profile dips below the cutoff inside the interval.")
+        + (" ⚠ The curve drawn is the report's samples of it, interpolated (the profile's points in the window "
+           "are not the ones the MCAP smoothed)." if sampled else "")
     )  # fmt: skip
     return ChartSpec(columns, series, axes, scales, f"Objective against {name}", caption)
 
