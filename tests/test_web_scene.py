@@ -14,6 +14,7 @@ from web_support import SLIPPERS, build_archive, session_on_server
 
 from solver.fe.assembly import assemble
 from solver.fe.io import load_model
+from solver.rail.table1 import THESIS_VMAX_INCHES, THESIS_VMAX_SOURCE
 from solver.ride.decimate import rows_after
 from web.animation import phase_levels
 from web.backend.local import LocalBackend
@@ -298,7 +299,9 @@ def test_new_study_form_submits_and_follows_the_job(session):
     panel.realizations.value = 2
     spec = panel.form_spec()
     assert spec["grid"] == [{"name": "k", "path": "slippers.stiffness", "values": [480000.0, 960000.0]}]
-    assert spec["base"]["profile"] == {"kind": "montecarlo", "correlation": "slipper", "vmax": 0.1}
+    assert spec["base"]["profile"] == {  # the form's default: the thesis examples' inferred V_max, labelled
+        "kind": "montecarlo", "correlation": "slipper", "vmax": THESIS_VMAX_INCHES, "vmax_source": THESIS_VMAX_SOURCE,
+    }  # fmt: skip
     panel._submit()
     assert panel.submit.disabled
     assert panel.progress.visible
