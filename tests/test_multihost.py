@@ -175,6 +175,8 @@ class Relay:
 
     def __init__(self, listen: tuple[str, int], target: tuple[str, int]):
         self.target = target
+        self.flowing = threading.Event()  # cleared by ``hold``: bytes wait in the relay, both ways
+        self.flowing.set()
         self.server = socket.create_server(listen)
         self.sockets: list[socket.socket] = [self.server]
         threading.Thread(target=self._accept, daemon=True, name=f"relay-{listen[0]}").start()
@@ -195,10 +197,17 @@ class Relay:
             for a, b in ((client, upstream), (upstream, client)):
                 threading.Thread(target=self._pump, args=(a, b), daemon=True).start()
 
-    @staticmethod
-    def _pump(source: socket.socket, sink: socket.socket) -> None:
+    def hold(self) -> None:
+        """Stop forwarding (a partition of this link): nothing the host sends reaches the server."""
+        self.flowing.clear()
+
+    def release(self) -> None:
+        self.flowing.set()
+
+    def _pump(self, source: socket.socket, sink: socket.socket) -> None:
         try:
             while data := source.recv(65536):
+                self.flowing.wait()
                 sink.sendall(data)
         except OSError:
             pass
@@ -207,6 +216,7 @@ class Relay:
                 sink.shutdown(socket.SHUT_WR)
 
     def close(self) -> None:
+        self.flowing.set()  # held pumps wake to closed sockets and end
         for s in self.sockets:
             with contextlib.suppress(OSError):
                 s.close()
@@ -307,15 +317,26 @@ def test_a_study_across_hosts_survives_losing_one(network, schema, tmp_path):
             others_done = any(r.status == RunStatus.SUCCEEDED and r.worker not in mine for r in runs)
             return busy and others_done
 
+        def held_while_computing():
+            """Its database link held at a moment it is computing: the chunk can no longer finish
+            (seen computing, then held: a result committed in between shows, and the hold is let go)."""
+            if not doomed_is_computing():
+                return False
+            relays[0].hold()
+            if doomed_is_computing():
+                return True
+            relays[0].release()
+            return False
+
         try:
-            wait_for(doomed_is_computing, 60, "the doomed host to compute a chunk beside the others", 0.05)
+            wait_for(held_while_computing, 60, "the doomed host to compute a chunk beside the others", 0.05)
         except AssertionError:
             raise AssertionError(_logs(processes)) from None
         lost_workers = _names(network.pids(doomed))
         network.cut(doomed)  # the host is gone from the network first ...
         processes.kill("host0")  # ... then its processes die, their goodbyes never sent
         wait_for(lambda: not network.pids(doomed), 10, "the doomed host's processes to end")
-        # What it was computing when cut off (it may have finished the chunk seen above just before).
+        # What it was computing when its link was held: it could not finish it.
         lost = sorted(
             m.run.id
             for m in archive.study_runs(study.id)
