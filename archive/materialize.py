@@ -8,6 +8,7 @@ the cache), and a ride document's model names are swapped for those paths (``rid
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 from archive.references import MODEL_FIELDS, is_model_ref, referenced_hash
@@ -22,8 +23,10 @@ def materialize_model(archive: Archive, content_hash: str) -> Path:
     cache.mkdir(parents=True, exist_ok=True)
     path = cache / f"{content_hash}{FORMAT_SUFFIX.get(record.format, '.bdf')}"
     if not path.exists():
-        temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        temp.write_text(record.document)
+        # A name of its own per writer: worker threads of one process materialize at the same time.
+        fd, temp = tempfile.mkstemp(dir=cache, prefix=f".{path.name}.", suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(record.document)
         os.replace(temp, path)
     return path
 

@@ -1,9 +1,14 @@
 """``sledyne study SPEC``: run a study on this machine, in worker processes, into an archive.
 
 The study is submitted to the archive at ``--out`` (idempotent: the same spec is the same study,
-so an interrupted run resumes where it stopped), worker processes execute its chunks (the same
-task body the Celery workers run), a progress line follows them, and the reduce step writes
-the per-realization Parquet table and prints the summary tables.
+so an interrupted run resumes where it stopped), worker threads of this process execute its chunks
+(the same task body the Celery workers run), a progress line follows them, and the reduce step
+writes the per-realization Parquet table and prints the summary tables.
+
+Why threads, not processes: the ride kernel runs without the GIL, so threads ride in parallel as
+processes would, but they share one copy of the model, its modes and the loaded kernels. Worker
+processes each paid about a second for imports, kernels and modes before their first ride, a
+sixth of the 6,000-ride thesis ensemble's time (docs/studies.md, "Speed").
 
 ``sledyne study delete ID`` deletes a finished or canceled study from the archive at ``--out``
 with the retention of ``DELETE /api/v1/studies/{id}`` (``Archive.delete_study``, docs/service.md):
@@ -15,7 +20,6 @@ file named ``delete`` is given as ``./delete``.)
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import sys
 import time
@@ -40,7 +44,7 @@ def register(sub) -> None:
         "--out", default=None, help=f"archive directory (default: SLEDYNE_DATA_DIR, else {DEFAULT_DATA_DIR})"
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: the CPU count; 0 = in this process)"
+        "--workers", type=int, default=None, help="worker threads (default: the CPU count; 0 = this thread alone)"
     )
     p.add_argument("--json", action="store_true", help="print the tables as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -73,14 +77,32 @@ def load_study_spec(path: Path):
         raise UserError(f"{path}: not YAML/JSON: {exc}") from None
 
 
-def _worker_main(data_dir: str, study_id: int, threads: int | None) -> None:
-    from archive.execute import work
+def _work_in_threads(archive, study_id: int, workers: int, poll) -> None:
+    """Execute the study's runs in ``workers`` threads (each rides with one kernel thread, or a lone
+    worker with all cores), calling
+    ``poll()`` every quarter second until they are done; a thread's error is raised here."""
+    import threading
 
-    archive = open_archive(data_dir)
-    try:
-        work(archive, study_id=study_id, threads=threads)
-    finally:
-        archive.close()
+    from archive.execute import work, worker_name
+
+    errors: list[BaseException] = []
+
+    def body(name: str) -> None:
+        try:
+            work(archive, study_id=study_id, worker=name, threads=1 if workers > 1 else None)
+        except BaseException as exc:  # raised in the main thread below, not lost with the thread
+            errors.append(exc)
+
+    # Distinct names (host:pid.i): a run's heartbeat and result are accepted from its own claimant only.
+    threads = [threading.Thread(target=body, args=(f"{worker_name()}.{i}",), daemon=True) for i in range(workers)]
+    for t in threads:
+        t.start()
+    while any(t.is_alive() for t in threads):
+        poll()
+        for t in threads:
+            t.join(0.25 / len(threads))
+    if errors:
+        raise errors[0]
 
 
 def _requeue_dead_local_runs(archive, study_id: int) -> int:
@@ -94,6 +116,7 @@ def _requeue_dead_local_runs(archive, study_id: int) -> int:
     dead = []
     for run in running:
         name, _, pid = (run.worker or "").rpartition(":")
+        pid = pid.partition(".")[0]  # host:pid.thread
         if name == host and pid.isdigit() and not _alive(int(pid)):
             dead.append(run)
     if dead and len(dead) == len(running):
@@ -111,22 +134,20 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _progress(
-    archive, study_id: int, sizes: dict[int, int], t0: float, total: int, quiet: bool, final: bool = False
-) -> tuple[int, int]:
-    """Rides done and runs failed; a progress line on a terminal (and once at the end elsewhere)."""
+def _progress(archive, study_id: int, t0: float, total: int, quiet: bool, final: bool = False) -> tuple[int, int]:
+    """Rides done and runs failed (one counting read, as a status poll makes); a progress line on a
+    terminal (and once at the end elsewhere)."""
     from archive.records import RunStatus
 
-    runs = archive.study_runs(study_id)
-    done = sum(sizes.get(m.run.id, 0) for m in runs if m.run.status == RunStatus.SUCCEEDED)
-    failed = sum(1 for m in runs if m.run.status == RunStatus.FAILED)
+    state = archive.study_state(study_id, ())
+    done, failed = state.done, state.counts[RunStatus.FAILED.value]
     if not quiet and (final or sys.stderr.isatty()):
         rate = done / max(time.perf_counter() - t0, 1e-9)
         eta = (total - done) / rate if rate > 0 else float("inf")
         bar = "#" * int(30 * done / max(total, 1))
-        chunks = sum(1 for m in runs if m.run.status == RunStatus.SUCCEEDED)
+        chunks, runs = state.counts[RunStatus.SUCCEEDED.value], sum(state.counts.values())
         sys.stderr.write(
-            f"{'' if final and not sys.stderr.isatty() else chr(13)}[{bar:<30}] {chunks}/{len(runs)} chunks, {done}/{total} rides, {rate:,.0f} rides/s, "
+            f"{'' if final and not sys.stderr.isatty() else chr(13)}[{bar:<30}] {chunks}/{runs} chunks, {done}/{total} rides, {rate:,.0f} rides/s, "
             f"{'ETA ' + format(eta, '.0f') + ' s' if eta != float('inf') else ''}   "
         )
         sys.stderr.flush()
@@ -177,10 +198,25 @@ def delete(args) -> int:
     return 0
 
 
+def _start_compiled_code():
+    """numba's own start-up (its typing and target registries: about 0.4 s at a process's first
+    compiled call, before any kernel of ours loads) in a thread while the study is submitted."""
+    import threading
+
+    def first_compiled_call() -> None:
+        from solver.rail.streams import child_states
+
+        child_states(0, (), 0, 1)
+
+    thread = threading.Thread(target=first_compiled_call, name="numba-start", daemon=True)
+    thread.start()
+    return thread
+
+
 def run_study(args) -> int:
-    from archive.inputs import run_input
     from archive.submission import StudyInputError, submit
 
+    numba_start = _start_compiled_code()
     spec_path = Path(args.spec)
     spec, text = load_study_spec(spec_path)
     archive = open_archive(args.out)
@@ -190,27 +226,18 @@ def run_study(args) -> int:
         except (StudyInputError, ValueError) as exc:
             raise UserError(str(exc)) from None
         _requeue_dead_local_runs(archive, study.id)
-        sizes = {m.run.id: run_input(m.run.inputs, "chunk")["count"] for m in archive.study_runs(study.id)}
         total = plan.n_rides
         workers = (os.cpu_count() or 1) if args.workers is None else args.workers
         workers = min(workers, len(plan.chunks)) if workers else 0
+        numba_start.join()
         t0 = time.perf_counter()
         if workers == 0:
             from archive.execute import work
 
             work(archive, study_id=study.id)
         else:
-            ctx = multiprocessing.get_context("spawn")  # numba's threads and fork do not mix
-            threads = 1 if workers > 1 else None
-            procs = [ctx.Process(target=_worker_main, args=(args.out, study.id, threads)) for _ in range(workers)]
-            for p in procs:
-                p.start()
-            while any(p.is_alive() for p in procs):
-                _progress(archive, study.id, sizes, t0, total, args.quiet)
-                time.sleep(0.25)
-            for p in procs:
-                p.join()
-        done, failed = _progress(archive, study.id, sizes, t0, total, args.quiet, final=True)
+            _work_in_threads(archive, study.id, workers, lambda: _progress(archive, study.id, t0, total, args.quiet))
+        done, failed = _progress(archive, study.id, t0, total, args.quiet, final=True)
         elapsed = time.perf_counter() - t0
         if not args.quiet:
             sys.stderr.write("\n")

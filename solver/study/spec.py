@@ -27,7 +27,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from solver.ride.spec import RideSpec
 from solver.study.expand import Axis, Case, expand
 
-DEFAULT_CHUNK = 100  # realizations per chunk: ~0.3 s of kernel time on the thesis sled, fine load balance
+# Realizations per chunk: 16 batches of the kernel's 16 lanes (solver.ride.driver.BATCH_LANES), ~0.45 s
+# of one core on the thesis sled. A count that is not a multiple of 16 pads its last batch with idle
+# lanes: 100 rode as 112, 12 % of the kernel's time lost; and each chunk costs ~30 ms of archive work.
+DEFAULT_CHUNK = 256
 
 
 class AxisSpec(BaseModel):
