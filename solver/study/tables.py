@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,7 +33,52 @@ PROFILE_TABLE_LETTER = {"sledyne": "a", "montecarlo": "b"}
 class CaseData:
     index: int
     parameters: dict
-    arrays: dict[str, np.ndarray]
+    arrays: Mapping[str, np.ndarray]  # a dict, or a CaseSummary for a case too large to hold
+
+
+@dataclass(eq=False)
+class CaseSummary(Mapping):
+    """A case's per-realization arrays too large to hold (a 10⁶-ride study): its counts and the
+    statistics of every quantity computed beforehand from a stream (``solver.study.streaming``),
+    and each array on demand from ``load`` (an export reads one at a time; the last one is kept)."""
+
+    realizations: int
+    diverged: int
+    names: tuple[str, ...]  # the chunk arrays' names (ensemble.ARRAYS)
+    load: Callable[[str], np.ndarray] = field(repr=False)
+    statistics: dict = field(default_factory=dict, repr=False)  # {quantity: StreamedStatistics}
+    _last: tuple = field(default=(), repr=False)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(name)
+        if not self._last or self._last[0] != name:
+            self._last = (name, self.load(name))
+        return self._last[1]
+
+    def __contains__(self, name) -> bool:
+        return name in self.names
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def realizations_of(case: CaseData) -> int:
+    a = case.arrays
+    return a.realizations if isinstance(a, CaseSummary) else len(a.get("status", []))
+
+
+def statistics_names(slippers: list[str], dof_names: list[str], names) -> list[str]:
+    """The quantities ``quantity_statistics`` summarizes, in its order, given the arrays' names."""
+    out = ["max_node_acceleration"]
+    for name in slippers:
+        out += [f"{name}.peak_force", f"{name}.strain_energy"]
+        out += [f"{name}.{extra}" for extra in ("peak_vertical_force", "peak_lateral_force") if extra in names]
+        out += [f"{name}.{dof}dd" for dof in dof_names]
+    return out
 
 
 def label(value) -> str:
@@ -68,6 +114,12 @@ def tables_document(cases: list[CaseData], slippers: list[str], dof_names: list[
     """Everything the tables show, as JSON-able data (``sledyne study --json``, the API)."""
     out = {"units": units, "slippers": slippers, "dof_names": dof_names, "cases": []}
     for case in cases:
+        if isinstance(case.arrays, CaseSummary):  # statistics streamed beforehand
+            a = case.arrays
+            statistics = {name: st.as_dict() for name, st in a.statistics.items()}
+            out["cases"].append({"index": case.index, "parameters": case.parameters, "realizations": a.realizations,
+                                 "diverged": a.diverged, "statistics": statistics})  # fmt: skip
+            continue
         if not case.arrays:
             out["cases"].append({"index": case.index, "parameters": case.parameters, "realizations": 0})
             continue
@@ -170,7 +222,10 @@ def distribution_tables(cases: list[CaseData], slippers: list[str], dof_names: l
                 continue
             name = ", ".join(f"{k}={label(v)}" for k, v in c.parameters.items()) or f"case {c.index}"
             for s in order:
-                st = ensemble_statistics(c.arrays[quantity][:, s])
+                if isinstance(c.arrays, CaseSummary):
+                    st = c.arrays.statistics[f"{slippers[s]}.{quantity}"]
+                else:
+                    st = ensemble_statistics(c.arrays[quantity][:, s])
                 rl = st.gumbel.return_level(100) if st.gumbel else math.nan
                 lines.append(
                     f"{name[:28]:<28} {slippers[s]:<7} {st.n:>6} {st.mean:>11.4g} {st.std:>10.3g} {st.p50:>11.4g} "
@@ -181,7 +236,7 @@ def distribution_tables(cases: list[CaseData], slippers: list[str], dof_names: l
 
 
 def summary_tables(cases: list[CaseData], slippers: list[str], dof_names: list[str], units: str, layout: str) -> str:
-    single = all(len(c.arrays.get("status", [])) <= 1 for c in cases)
+    single = all(realizations_of(c) <= 1 for c in cases)
     if layout == "thesis" and single:
         return thesis_tables(cases, slippers, dof_names, units)
     return distribution_tables(cases, slippers, dof_names, units)
