@@ -198,17 +198,25 @@ def delete(args) -> int:
     return 0
 
 
-def _start_compiled_code():
-    """numba's own start-up (its typing and target registries: about 0.4 s at a process's first
-    compiled call, before any kernel of ours loads) in a thread while the study is submitted."""
+def _start_warm_up(spec, base_dir: Path):
+    """Ride two realizations of the study's first case in a thread while the study is submitted:
+    the model is read and its modes solved (``solver.fe.model_cache``, shared with the workers, who
+    read the archive's copy of the same bytes), numba starts and the kernels load from its cache.
+    Workers that start before it is done wait for the same model instead of reading it again."""
     import threading
 
-    def first_compiled_call() -> None:
-        from solver.rail.streams import child_states
+    def warm() -> None:
+        from solver.study.ensemble import run_chunk
+        from solver.study.spec import Chunk, plan
 
-        child_states(0, (), 0, 1)
+        try:
+            case = plan(spec).cases[0]
+            count = min(2, spec.realizations)  # the lane width the study's chunks ride: 1 alone, 16 for more
+            run_chunk(case.document, Chunk(case.index, 0, count, 0), 0, base_dir=base_dir, threads=1)
+        except Exception:  # the workers meet the same error on the real chunk, and report it there
+            return
 
-    thread = threading.Thread(target=first_compiled_call, name="numba-start", daemon=True)
+    thread = threading.Thread(target=warm, name="warm-up", daemon=True)
     thread.start()
     return thread
 
@@ -216,9 +224,9 @@ def _start_compiled_code():
 def run_study(args) -> int:
     from archive.submission import StudyInputError, submit
 
-    numba_start = _start_compiled_code()
     spec_path = Path(args.spec)
     spec, text = load_study_spec(spec_path)
+    warm_up = _start_warm_up(spec, spec_path.resolve().parent)
     archive = open_archive(args.out)
     try:
         try:
@@ -229,7 +237,6 @@ def run_study(args) -> int:
         total = plan.n_rides
         workers = (os.cpu_count() or 1) if args.workers is None else args.workers
         workers = min(workers, len(plan.chunks)) if workers else 0
-        numba_start.join()
         t0 = time.perf_counter()
         if workers == 0:
             from archive.execute import work
@@ -243,6 +250,7 @@ def run_study(args) -> int:
             sys.stderr.write("\n")
         return report(archive, study.id, as_json=args.json, elapsed=elapsed, rides_run=done, failed_runs=failed)
     finally:
+        warm_up.join()  # long done by now; not left running into the interpreter's exit
         archive.close()
 
 

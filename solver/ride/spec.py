@@ -11,7 +11,6 @@ Paths are resolved against ``base_dir`` (the spec file's folder for ``sledyne ri
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
@@ -386,6 +385,7 @@ def load_modal(spec: RideSpec, base_dir: Path) -> tuple[ModalModel, object | Non
         except ValueError as exc:
             raise RideInputError("modal_model", f"{path}: {exc}") from None
     from solver.fe.errors import ModelError
+    from solver.fe.model_cache import model_and_modes
 
     path = _path(spec.model, base_dir)
     if not path.exists():
@@ -393,23 +393,10 @@ def load_modal(spec: RideSpec, base_dir: Path) -> tuple[ModalModel, object | Non
     n = spec.modes if isinstance(spec.modes, int) else (max(spec.modes) if spec.modes else 6)
     grids = dict(spec.slippers.grids)
     try:
-        model, modal = _model_and_modes(
-            str(path.resolve()), path.stat().st_mtime_ns, tuple(sorted(grids.items())), max(n, 1)
-        )
+        model, modal = model_and_modes(path.resolve(), tuple(sorted(grids.items())), max(n, 1))
     except ModelError as exc:
         raise RideInputError("model", str(exc)) from None
     return modal, model, grids
-
-
-@functools.lru_cache(maxsize=8)
-def _model_and_modes(path: str, mtime_ns: int, grids: tuple, n_modes: int):
-    """Read and analyse a model once per file version: a study rides it case after case."""
-    from solver.fe.io import load_model
-    from solver.fe.modal_model import build_modal_model
-
-    model = load_model(path)
-    modal, _ = build_modal_model(model, dict(grids), n_modes, source=path)
-    return model, modal
 
 
 def slipper_tables(spec: RideSpec, modal: ModalModel, mass: float, inertia: float, x_cg: float):
