@@ -1,7 +1,7 @@
 """Load on the HTTP API and throughput through the queue, against the CLI path.
 
-    .venv/bin/python bench/api.py [--clients 50] [--client-processes 5] [--seconds 30] [--workers 1] [--rides 600]
-                                  [--database sqlite|postgresql|postgresql://…] [--load-only]
+    .venv/bin/python bench/api.py [--clients 50] [--client-processes 5] [--seconds 30] [--workers 2] [--rides 6000]
+                                  [--database sqlite|postgresql|postgresql://…] [--load-only | --throughput-only]
 
 Starts its own stack on this machine (redis-server on a free port, ``sledyne serve`` with one
 uvicorn process, ``sledyne worker`` processes, a fresh archive in a temporary directory: its
@@ -13,10 +13,12 @@ instead), dropped afterwards), then:
    few short rides; a distinct name per submission, so each is a new study) and polling its job
    every ``--poll`` seconds until it is done, for ``--seconds``. Prints throughput and p50/p99
    latency of the submit and status calls, and the rides the queue got through meanwhile.
-2. **Throughput**: one ensemble study of ``--rides`` rides of the thesis sled through the API and
-   the workers, and the same study through ``sledyne study`` with as many worker processes; rides/s
-   of each, and the share of the workers' time spent in the solver (the rest is queue and archive
-   overhead: claiming, heartbeats, storing results, messages).
+2. **Throughput**: one ensemble study of ``--rides`` thesis rides (2.001 s at 24,000 in/s) of the
+   bundled sled through the API and the workers, and the same study through ``sledyne study`` with
+   as many worker threads; rides/s of each, as a fraction of the kernel's own (``bench/ride.py``'s
+   ensemble figure, measured in this process before and after: issue 18's targets are 0.8 through
+   the queue, 0.85 for the CLI), and the share of the workers' time spent in the solver (the rest is
+   queue and archive overhead: claiming, heartbeats, storing results, messages).
 
 Every request goes to 127.0.0.1 only, and every loop ends by its deadline.
 """
@@ -43,7 +45,9 @@ ROOT = Path(__file__).resolve().parents[1]
 DECK = ROOT / "examples" / "mx_forebody_a.bdf"
 sys.path.insert(0, str(ROOT))
 
+from bench.study import kernel_rides_per_s  # noqa: E402
 from cli.worker import DEFAULT_NICE  # noqa: E402
+from solver.study.spec import DEFAULT_CHUNK  # noqa: E402
 
 
 def free_port() -> int:
@@ -326,14 +330,16 @@ def main(argv=None) -> int:
     p.add_argument("--client-processes", type=int, default=5, help="processes the clients are spread over")
     p.add_argument("--poll", type=float, default=0.25, help="seconds between a client's status calls")
     p.add_argument("--load-realizations", type=int, default=2, help="rides per case of each load study (2 cases)")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (queue) and CLI worker processes")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (queue) and CLI worker threads")
     p.add_argument(
         "--worker-nice", type=int, default=DEFAULT_NICE, help="niceness of the worker (sledyne worker --nice)"
     )
     p.add_argument("--api-workers", type=int, default=1, help="API server processes (sledyne serve --workers)")
-    p.add_argument("--rides", type=int, default=1200, help="rides of the throughput study (2 cases)")
-    p.add_argument("--duration", type=float, default=0.5, help="ride duration of the throughput study, s")
-    p.add_argument("--chunk", type=int, default=100, help="realizations per chunk of the throughput study")
+    p.add_argument("--rides", type=int, default=6000, help="rides of the throughput study (2 cases)")
+    p.add_argument(
+        "--duration", type=float, default=2.001, help="ride duration of the throughput study, s (the thesis's)"
+    )
+    p.add_argument("--chunk", type=int, default=DEFAULT_CHUNK, help="realizations per chunk of the throughput study")
     p.add_argument(
         "--database",
         default="sqlite",
@@ -341,6 +347,7 @@ def main(argv=None) -> int:
         "postgresql:// URL (a fresh schema in its database)",
     )
     p.add_argument("--load-only", action="store_true", help="the load phase only (no throughput study)")
+    p.add_argument("--throughput-only", action="store_true", help="the throughput study only (no load phase)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     if args.database not in ("sqlite", "postgresql") and not args.database.startswith(("postgresql", "postgres://")):
@@ -376,8 +383,12 @@ def main(argv=None) -> int:
         model = r.json()["ref"]
         # Warm the workers (numba's cached kernels, the model's modes) before anything is timed.
         asyncio.run(
-            through_queue(stack.url, stack.key, study(model, "warmup", realizations=2, chunk=2, duration=0.05), 120)
+            through_queue(
+                stack.url, stack.key, study(model, "warmup", realizations=4 * args.workers, chunk=2, duration=0.05), 120
+            )
         )
+        if args.throughput_only:
+            return throughput(args, stack, model, tmp, out)
 
         api_cpu_before = process_tree_cpu_s(stack.procs[1].pid)
         result = load_processes(stack.url, stack.key, model, args.clients, args.seconds, args.poll,
@@ -410,43 +421,7 @@ def main(argv=None) -> int:
         if args.load_only:
             return report(args, out)
 
-        rides_per_case = args.rides // 2
-        doc = study(model, "throughput", realizations=rides_per_case, chunk=args.chunk, duration=args.duration)
-        q = asyncio.run(through_queue(stack.url, stack.key, doc, 1800))
-        job = q["job"]
-        queue_wall = timestamp(job["finished_at"]) - timestamp(job["created_at"])
-        solver_s = sum(r["summary"]["seconds"] for r in q["runs"] if r.get("summary"))
-        out["queue"] = {
-            "rides": job["progress"]["done"],
-            "runs": len(q["runs"]),
-            "wall_s": queue_wall,
-            "rides_per_s": job["progress"]["done"] / queue_wall,
-            "solver_share": solver_s / (queue_wall * args.workers),
-        }
-
-        spec = tmp / "throughput.yaml"
-        cli_doc = dict(doc, base=dict(doc["base"], model=str(DECK)))
-        spec.write_text(yaml.safe_dump(cli_doc))
-        t0 = time.perf_counter()
-        cli = subprocess.run([sys.executable, "-m", "cli", "study", str(spec), "--out", str(tmp / "cli"), "--workers", str(args.workers),
-                              "--json", "--quiet"], capture_output=True, text=True, cwd=ROOT, env=stack.env | {"SLEDYNE_DATA_DIR": str(tmp / "cli")})  # fmt: skip
-        if cli.returncode != 0:
-            raise SystemExit(cli.stderr)
-        cli_out = json.loads(cli.stdout)
-        from archive.settings import ArchiveSettings
-        from archive.store import Archive
-
-        with Archive.open(ArchiveSettings(data_dir=tmp / "cli")) as archive:
-            runs = archive.study_runs(cli_out["study"])
-            cli_solver = sum(m.run.summary["seconds"] for m in runs)
-        out["cli"] = {
-            "rides": args.rides,
-            "runs": len(runs),
-            "wall_s": cli_out["elapsed_s"],
-            "rides_per_s": args.rides / cli_out["elapsed_s"],
-            "solver_share": cli_solver / (cli_out["elapsed_s"] * args.workers),
-            "process_s": time.perf_counter() - t0,
-        }
+        return throughput(args, stack, model, tmp, out)
     finally:
         stack.stop()
         if schema is not None:
@@ -455,6 +430,53 @@ def main(argv=None) -> int:
             print(f"logs kept in {tmp}", file=sys.stderr)
         else:
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def throughput(args, stack, model: str, tmp: Path, out: dict) -> int:
+    """One ensemble study through the API and the workers, the same through ``sledyne study``, and the
+    kernel's own rides/s (``bench/ride.py``'s figure) in this process before and after them."""
+    kernel = [kernel_rides_per_s()]
+    rides_per_case = args.rides // 2
+    doc = study(model, "throughput", realizations=rides_per_case, chunk=args.chunk, duration=args.duration)
+    q = asyncio.run(through_queue(stack.url, stack.key, doc, 1800))
+    job = q["job"]
+    queue_wall = timestamp(job["finished_at"]) - timestamp(job["created_at"])
+    solver_s = sum(r["summary"]["seconds"] for r in q["runs"] if r.get("summary"))
+    out["queue"] = {
+        "rides": job["progress"]["done"],
+        "runs": len(q["runs"]),
+        "wall_s": queue_wall,
+        "rides_per_s": job["progress"]["done"] / queue_wall,
+        "solver_share": solver_s / (queue_wall * args.workers),
+    }
+
+    spec = tmp / "throughput.yaml"
+    cli_doc = dict(doc, base=dict(doc["base"], model=str(DECK)))
+    spec.write_text(yaml.safe_dump(cli_doc))
+    t0 = time.perf_counter()
+    cli = subprocess.run([sys.executable, "-m", "cli", "study", str(spec), "--out", str(tmp / "cli"), "--workers", str(args.workers),
+                          "--json", "--quiet"], capture_output=True, text=True, cwd=ROOT, env=stack.env | {"SLEDYNE_DATA_DIR": str(tmp / "cli")})  # fmt: skip
+    if cli.returncode != 0:
+        raise SystemExit(cli.stderr)
+    cli_out = json.loads(cli.stdout)
+    from archive.settings import ArchiveSettings
+    from archive.store import Archive
+
+    with Archive.open(ArchiveSettings(data_dir=tmp / "cli")) as archive:
+        runs = archive.study_runs(cli_out["study"])
+        cli_solver = sum(m.run.summary["seconds"] for m in runs)
+    out["cli"] = {
+        "rides": args.rides,
+        "runs": len(runs),
+        "wall_s": cli_out["elapsed_s"],
+        "rides_per_s": args.rides / cli_out["elapsed_s"],
+        "solver_share": cli_solver / (cli_out["elapsed_s"] * args.workers),
+        "process_s": time.perf_counter() - t0,
+    }
+    kernel.append(kernel_rides_per_s())
+    out["kernel_rides_per_s"], out["kernel_rides_per_s_before_after"] = max(kernel), kernel
+    for name in ("queue", "cli"):
+        out[name]["over_kernel"] = out[name]["rides_per_s"] / max(kernel)
     return report(args, out)
 
 
@@ -462,7 +484,28 @@ def report(args, out: dict) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    ld = out["load"]
+    ld = out.get("load")
+    if ld is None:
+        print(
+            f"{args.workers} worker process(es), {out['cpus']} CPUs, {out['database']}; load average {out['load_average'][0]:.2f} before"
+        )
+    else:
+        report_load(args, out, ld)
+    if "queue" not in out:
+        return 0
+    for name in ("queue", "cli"):
+        r = out[name]
+        print(
+            f"{name + ':':<7} {r['rides']} rides in {r['runs']} chunks, {r['wall_s']:.2f} s, {r['rides_per_s']:,.0f} rides/s "
+            f"({r['over_kernel']:.2f} of the kernel), solver {100 * r['solver_share']:.0f} % of worker time"
+        )
+    print(f"queue / CLI rides/s: {out['queue']['rides_per_s'] / out['cli']['rides_per_s']:.2f}; kernel (bench/ride.py's "
+          f"ensemble, this process, before / after): {' / '.join(f'{k:,.0f}' for k in out['kernel_rides_per_s_before_after'])} "
+          "rides/s (targets: queue 0.8, CLI 0.85 of the better)")  # fmt: skip
+    return 0
+
+
+def report_load(args, out: dict, ld: dict) -> None:
     print(
         f"load: {args.clients} clients ({args.client_processes} processes) polling every {args.poll:g} s for "
         f"{ld['seconds']:.1f} s; {args.api_workers} API and {args.workers} worker process(es) (nice {args.worker_nice}), "
@@ -480,15 +523,6 @@ def report(args, out: dict) -> int:
     print(
         f"  jobs finished {ld['jobs_finished']} ({ld['jobs_succeeded']} succeeded), {ld['rides_done']} rides, errors: {ld['errors'] or 'none'}"
     )
-    if "queue" not in out:
-        return 0
-    for name in ("queue", "cli"):
-        r = out[name]
-        print(
-            f"{name + ':':<7} {r['rides']} rides in {r['runs']} chunks, {r['wall_s']:.2f} s, {r['rides_per_s']:,.0f} rides/s, solver {100 * r['solver_share']:.0f} % of worker time"
-        )
-    print(f"queue / CLI rides/s: {out['queue']['rides_per_s'] / out['cli']['rides_per_s']:.2f}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -69,5 +69,6 @@ def test_new_bytes_at_the_same_path_are_read_again(tmp_path, reads):
     _, after = model_cache.model_and_modes(deck, GRIDS, 6)
     assert len(reads) == 2
     np.testing.assert_allclose(after.frequencies_hz, before.frequencies_hz, rtol=1e-12)
-    model_cache.model_and_modes(deck, GRIDS, 4)  # another mode count is another analysis
-    assert len(reads) == 3
+    _, four = model_cache.model_and_modes(deck, GRIDS, 4)  # another analysis of the model already read
+    assert len(reads) == 2
+    np.testing.assert_allclose(four.frequencies_hz, after.frequencies_hz[:4], rtol=1e-9)

@@ -70,7 +70,7 @@ def test_appendix_a_uses_the_fe_models_mass_centre(prepared):
     m = assemble(model).mass_diagonal_basic.reshape(-1, 6)[:, 0]
     x_cg = float((m * model.xyz[:, 0]).sum() / m.sum())
     deck = EXAMPLES / "mx_forebody_a.bdf"
-    cb = _reduction(str(deck.resolve()), deck.stat().st_mtime_ns, _boundary(list(prepared.system.slippers)), 8)
+    cb = _reduction(str(deck.resolve()), _boundary(list(prepared.system.slippers)), 8)
     stations = {s.name: float(model.xyz[model.grid_index[s.grid], 0]) for s in prepared.system.slippers}
     assert _x_cg(cb, stations) == pytest.approx(x_cg, rel=1e-9)
     c = {s.name: s.vertical_damping for s in prepared.system.slippers}
@@ -148,7 +148,7 @@ def test_a_reduction_punched_as_dmig_rides_as_the_fe_model_does(tmp_path):
     doc = _doc()
     fe = prepare_ride(doc, EXAMPLES)
     deck = EXAMPLES / "mx_forebody_a.bdf"
-    cb = _reduction(str(deck.resolve()), deck.stat().st_mtime_ns, _boundary(list(fe.system.slippers)), 8)
+    cb = _reduction(str(deck.resolve()), _boundary(list(fe.system.slippers)), 8)
     punch = tmp_path / "sled.pch"
     write_dmig_reduction(reduced_from_craig_bampton(cb, fe.structural_model), punch)
     outside = dict(doc, model=None, reduced_model=str(punch), modes=None)

@@ -12,7 +12,6 @@ railhead). Every value assumed rather than given is said in the notes (docs/desi
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -89,13 +88,13 @@ def spatial_sled(spec: RideSpec, base_dir: str | Path = ".") -> tuple[SpatialSys
             raise RideInputError("modes", "a reduced model from outside keeps the modes it was reduced with")
     else:
         path = _file(spec.model, base_dir, "model")
-        model = _model(str(path), path.stat().st_mtime_ns)
+        model = _model(str(path))
         for name, grid in grids.items():
             if grid not in model.grid_index:
                 raise RideInputError(f"slippers.grids.{name}", f"grid {grid} is not in the model")
         xyz = {n: model.xyz[model.grid_index[g]] for n, g in grids.items()}
         size = _size(model.xyz)
-        cb = _reduction(str(path), path.stat().st_mtime_ns, _boundary(laws), n_modes)
+        cb = _reduction(str(path), _boundary(laws), n_modes)
         notes = [] if spec.modes is not None else [f"{DEFAULT_MODES} fixed-interface modes (the default)"]
     rails = slipper_rails(spec, xyz, size)
     laws = [dataclasses.replace(law, rail=rails[law.name]) for law in laws]
@@ -155,25 +154,27 @@ def _check_profile_rails(system: SpatialSystem, profile: RailProfile) -> None:
             )
 
 
-@functools.lru_cache(maxsize=4)
-def _model(path: str, mtime_ns: int):
+def _model(path: str):
+    """The FE model, once per file content (``solver.fe.model_cache``: shared by a study's threads)."""
     from solver.fe.errors import ModelError
-    from solver.fe.io import load_model
+    from solver.fe.model_cache import fe_model
 
     try:
-        return load_model(path)
+        return fe_model(path)
     except ModelError as exc:
         raise RideInputError("model", str(exc)) from None
 
 
-@functools.lru_cache(maxsize=8)
-def _reduction(path: str, mtime_ns: int, boundary: tuple, n_modes: int):
-    """The Craig–Bampton model, once per file version, boundary and mode count."""
+def _reduction(path: str, boundary: tuple, n_modes: int):
+    """The Craig–Bampton model, once per file content, boundary and mode count."""
     from solver.fe.craig_bampton import reduce_at_slippers
     from solver.fe.errors import ModelError
+    from solver.fe.model_cache import analysed
 
     try:
-        return reduce_at_slippers(_model(path, mtime_ns), boundary, n_modes)
+        return analysed(
+            path, ("craig-bampton", boundary, n_modes), lambda p: reduce_at_slippers(_model(p), boundary, n_modes)
+        )
     except ModelError as exc:
         raise RideInputError(_field_of(str(exc)), str(exc)) from None
 
