@@ -32,7 +32,7 @@ from solver.study.spec import StudySpec
 
 RESULTS_TABLE = "study-results"  # artifact kind of the per-realization Parquet table
 TABLES = "study-tables"  # artifact kind of the summary tables (JSON document and printed text)
-STREAM_ABOVE = 100_000  # realizations in a case above which the reduce step streams (module docstring)
+STREAM_ABOVE = 10_000  # realizations a case above which the reduce step streams (module docstring)
 STREAM_ENV = "SLEDYNE_REDUCE_STREAM_ABOVE"
 ROW_GROUP_ROWS = 32_768  # rows of one Parquet row group in a streamed table (≈ 16 MB of columns)
 

@@ -101,7 +101,7 @@ class StreamedStatistics:
             "values": [float(x) for x in self.exceedance_values],
             "probabilities": [float(q) for q in self.exceedance_probabilities],
         }
-        out["exceedance_thinned"] = True
+        out["exceedance_thinned"] = bool(self.exceedance_values.size < self.n)
         out["gumbel"] = self.gumbel.as_dict()
         return out
 
