@@ -6,7 +6,7 @@ worker on any machine reads the model from the shared archive, not from a path; 
 case index, first realization, count and spawn offset; the seed (entropy) is on the run itself.
 
 It needs the archive and the solver and nothing of a queue, which is why it lives here: the CLI's
-worker processes (``sledyne study``) and the viewer's background runner (``sledyne view --data``)
+worker threads (``sledyne study``) and the viewer's background runner (``sledyne view --data``)
 call the ``work`` loop (one study's runs), the Celery tasks (``worker.tasks``) the same loop as
 ``work_fairly`` (every study's runs, the owners served in turn: ``archive.fairness``).
 

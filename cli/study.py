@@ -1,4 +1,4 @@
-"""``sledyne study SPEC``: run a study on this machine, in worker processes, into an archive.
+"""``sledyne study SPEC``: run a study on this machine, in worker threads, into an archive.
 
 The study is submitted to the archive at ``--out`` (idempotent: the same spec is the same study,
 so an interrupted run resumes where it stopped), worker threads of this process execute its chunks
