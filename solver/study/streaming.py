@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy import special
@@ -207,7 +208,7 @@ def _needed_below(t: np.ndarray, r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
 
 
 def _spread_and_order_statistics(
-    source: Source, n: int, lo: float, hi: float, mean: float, ranges: list[tuple[int, int]]
+    source: Source, n: int, lo: float, hi: float, mean: float, ranges: Sequence[tuple[int, int]]
 ) -> tuple[float, _Order]:
     """Σ(x − x̄)² and the order statistics x_(r) of every 0-based rank r in ``ranges``."""
     r0, r1 = (np.array(v, dtype=np.int64) for v in zip(*ranges, strict=True))
@@ -370,7 +371,8 @@ def _exceedance_ranks(n: int) -> np.ndarray:
     return np.unique(np.concatenate([n - above, top]))
 
 
-def _needed_ranks(n: int) -> list[tuple[int, int]]:
+@lru_cache(maxsize=16)  # every quantity of a case has the same n (0.2 s of Python a call)
+def _needed_ranks(n: int) -> tuple[tuple[int, int], ...]:
     """0-based half-open rank ranges whose order statistics the statistics need."""
     ranges = [(0, 1), (n - 1, n)]
     for p in PERCENTILES:
@@ -380,7 +382,7 @@ def _needed_ranks(n: int) -> list[tuple[int, int]]:
             i0, i1 = _mj_window(n, p / 100.0)
             ranges.append((i0 - 1, i1))
     ranges += [(int(r), int(r) + 1) for r in _exceedance_ranks(n)]
-    return _merge(ranges)
+    return tuple(_merge(ranges))
 
 
 def _merge(ranges: list[tuple[int, int]]) -> list[tuple[int, int]]:
