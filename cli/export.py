@@ -19,7 +19,7 @@ import numpy as np
 
 from cli.main import UserError
 from cli.report import resolve_study
-from cli.study import DEFAULT_DATA_DIR
+from cli.study import DEFAULT_DATA_DIR, archive_dir
 
 FORMATS = ("csv", "parquet", "hdf5", "bdf")
 
@@ -32,7 +32,9 @@ def register(sub) -> None:
         "--output", "-o", default=None, help="file (csv/parquet/hdf5) or directory (bdf); default: beside the archive"
     )
     p.add_argument(
-        "--out", default=DEFAULT_DATA_DIR, help=f"archive directory for a study id (default {DEFAULT_DATA_DIR})"
+        "--out",
+        default=None,
+        help=f"archive directory for a study id (default: SLEDYNE_DATA_DIR, else {DEFAULT_DATA_DIR})",
     )
     p.add_argument(
         "--realizations", type=int, default=1, help="bdf: load cases of the first N realizations of each case"
@@ -43,7 +45,7 @@ def register(sub) -> None:
 def run(args) -> int:
     from archive.reduce import reduce
 
-    archive, study_id = resolve_study(args.study, args.out)
+    archive, study_id = resolve_study(args.study, archive_dir(args.out))
     try:
         results, parquet = reduce(archive, study_id)
         if parquet is None:

@@ -5,14 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from cli.main import UserError
-from cli.study import DEFAULT_DATA_DIR, open_archive, report
+from cli.study import DEFAULT_DATA_DIR, archive_dir, open_archive, report
 
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="print a study's summary tables again")
     p.add_argument("study", help="study id, or an archive directory (its newest study)")
     p.add_argument(
-        "--out", default=DEFAULT_DATA_DIR, help=f"archive directory for a study id (default {DEFAULT_DATA_DIR})"
+        "--out",
+        default=None,
+        help=f"archive directory for a study id (default: SLEDYNE_DATA_DIR, else {DEFAULT_DATA_DIR})",
     )
     p.add_argument("--json", action="store_true", help="print the tables as one JSON object")
     p.set_defaults(run=run)
@@ -41,7 +43,7 @@ def resolve_study(arg: str, out: str):
 
 
 def run(args) -> int:
-    archive, study_id = resolve_study(args.study, args.out)
+    archive, study_id = resolve_study(args.study, archive_dir(args.out))
     try:
         return report(archive, study_id, as_json=args.json)
     finally:

@@ -51,6 +51,12 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def archive_dir(given: str | None) -> str:
+    """The archive directory a command works on: ``--out`` if given, else SLEDYNE_DATA_DIR (the
+    archive the service's commands use), else ./sledyne-data."""
+    return given or os.environ.get("SLEDYNE_DATA_DIR") or DEFAULT_DATA_DIR
+
+
 def open_archive(out: str):
     from archive.settings import ArchiveSettings
     from archive.store import Archive
@@ -155,8 +161,7 @@ def _progress(archive, study_id: int, t0: float, total: int, quiet: bool, final:
 
 
 def run(args) -> int:
-    # The archive the service's commands (serve, worker, apikey) use when SLEDYNE_DATA_DIR is set.
-    args.out = args.out or os.environ.get("SLEDYNE_DATA_DIR") or DEFAULT_DATA_DIR
+    args.out = archive_dir(args.out)
     if args.spec == DELETE:
         return delete(args)
     if args.study_id is not None:

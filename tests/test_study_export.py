@@ -58,3 +58,22 @@ def test_force_decks_reproduce_the_strain_energies(archive_dir):
     with h5py.File(export(out, "hdf5")[0]) as f:
         expected = sorted(f["case_1/strain_energy"][0].tolist())
     assert energies == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_study_id_is_found_in_the_archive_sledyne_data_dir_names(archive_dir, tmp_path):
+    """``sledyne report ID`` and ``sledyne export ID`` open SLEDYNE_DATA_DIR without --out, as
+    ``sledyne study`` writes there (and the service's commands use it)."""
+    import os
+
+    out, doc = archive_dir
+    env = {**os.environ, "SLEDYNE_DATA_DIR": str(out)}
+    run = dict(capture_output=True, text=True, cwd=tmp_path, env=env)  # no ./sledyne-data here
+    report = subprocess.run([sys.executable, "-m", "cli", "report", str(doc["study"]), "--json"], **run)
+    assert report.returncode == 0, report.stderr
+    assert json.loads(report.stdout)["study"] == doc["study"]
+    exported = subprocess.run(
+        [sys.executable, "-m", "cli", "export", str(doc["study"]), "--format", "csv", "-o", str(tmp_path / "t.csv")],
+        **run,
+    )
+    assert exported.returncode == 0, exported.stderr
+    assert pacsv.read_csv(tmp_path / "t.csv").num_rows == 4
