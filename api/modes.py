@@ -11,7 +11,6 @@ frequencies, generalized masses and vertical components at the mass points are r
 
 from __future__ import annotations
 
-import functools
 import json
 import threading
 
@@ -37,15 +36,11 @@ def _lock(key: str) -> threading.Lock:
         return _LOCKS.setdefault(key, threading.Lock())
 
 
-@functools.lru_cache(maxsize=8)
-def _structural_model(path: str):
-    from solver.fe.io import load_model
-
-    return load_model(path)
-
-
 def structural_model(archive: Archive, record: ModelRecord):
-    return _structural_model(str(materialize_model(archive, record.content_hash)))
+    """The archived model's FE model, read once per content in this process (``solver.fe.model_cache``)."""
+    from solver.fe.model_cache import fe_model
+
+    return fe_model(materialize_model(archive, record.content_hash))
 
 
 def modes(archive: Archive, record: ModelRecord, count: int | None, slippers: dict[str, int] | None):

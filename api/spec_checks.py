@@ -287,10 +287,10 @@ def _analyse(ride: RideSpec) -> Sled:
 
 
 def _structural_model(path: str):
-    from solver.ride.spatial.prepare import _model
+    """The FE model, read once per content in this process (shared with the rides: ``solver.fe.model_cache``)."""
+    from solver.fe.model_cache import fe_model
 
-    p = Path(path)
-    return _model(str(p.resolve()), p.stat().st_mtime_ns)
+    return fe_model(Path(path).resolve())
 
 
 @functools.lru_cache(maxsize=64)

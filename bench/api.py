@@ -267,7 +267,10 @@ async def through_queue(url: str, key: str, doc: dict, timeout: float) -> dict:
     import httpx
 
     async with httpx.AsyncClient(base_url=url, headers={"X-API-Key": key}, timeout=30) as client:
-        job = (await client.post("/studies", json=doc)).json()
+        r = await client.post("/studies", json=doc)
+        if r.status_code != 202:
+            raise SystemExit(f"POST /studies {doc['name']}: {r.status_code} {r.text}")
+        job = r.json()
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             job = (await client.get(f"/jobs/{job['id']}")).json()
