@@ -8,8 +8,9 @@ content, kind and owner is one file and one row. ``Artifacts`` is a part of
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pyarrow as pa
@@ -18,12 +19,13 @@ from sqlalchemy import select
 
 from archive.arrays import MEDIA_TYPE as HDF5_MEDIA_TYPE
 from archive.errors import NotFoundError
-from archive.files import TEMP_PREFIX, fsync_file, publish, remove_older, temporary_file
-from archive.identity import sha256_hex
+from archive.files import TEMP_PREFIX, file_sha256, fsync_file, publish, remove_older, temporary_file
 from archive.records import ArtifactRecord, Page
 from archive.rows import artifact_record
 from archive.summary_table import TableRow, build_study_table
 from archive.tables import Artifact, Case, Run, Study, StudyRunLink
+
+T = TypeVar("T")
 
 PARQUET_MEDIA_TYPE = "application/vnd.apache.parquet"
 STUDY_TABLE = "study-table"  # artifact kind of a study's Parquet summary table
@@ -134,12 +136,21 @@ class Artifacts:
         path. The table defaults to the run summaries (``study_table``); a caller with a richer
         per-realization table passes it. New content is a new file, unchanged content the same one."""
         table = self.study_table(study_id) if table is None else table
+        final, _ = self.write_parquet_with(
+            study_id, lambda temp: pq.write_table(table, temp, compression="zstd"), kind=kind
+        )
+        return final
+
+    def write_parquet_with(self, study_id: int, write: Callable[[Path], T], *, kind: str) -> tuple[Path, T]:
+        """``write_parquet`` for a file too large to hold as one table: ``write(temp)`` writes the
+        Parquet file (a ParquetWriter, a row group at a time), which is then published and registered
+        as ``write_parquet``'s is. Returns the file and what ``write`` returned."""
         with temporary_file(self.table_dir, ".parquet") as temp:
-            pq.write_table(table, temp, compression="zstd")
+            made = write(temp)
             fsync_file(temp)
-            digest = sha256_hex(temp.read_bytes())
+            digest = file_sha256(temp)
             relative = f"{digest[:2]}/{digest}.parquet"
             final = self.table_dir / relative
             publish(temp, final)
         self._register_artifact(digest, kind, relative, final.stat().st_size, PARQUET_MEDIA_TYPE, None, None, study_id)
-        return final
+        return final, made

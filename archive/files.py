@@ -9,6 +9,7 @@ file, which no final name points to (``remove_older`` clears those).
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import secrets
 import time
@@ -57,3 +58,12 @@ def remove_older(paths: Iterable[Path], older_than_s: float) -> int:
                 temp.unlink()
                 removed += 1
     return removed
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes, read a MiB at a time (a study's table can be hundreds of MB)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while block := fh.read(1 << 20):
+            h.update(block)
+    return h.hexdigest()

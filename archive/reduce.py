@@ -17,7 +17,6 @@ curve thinned to ≈ 2,000 points (``exceedance_thinned``); below the threshold 
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -297,15 +296,13 @@ def write_results_streamed(
     """``results_table`` written chunk by chunk with a ParquetWriter (row groups of at most about
     ROW_GROUP_ROWS rows, never spanning two cases), content-addressed and registered like
     ``Archive.write_parquet``. Returns the file and each case's row groups."""
-    from archive.artifacts import PARQUET_MEDIA_TYPE
-    from archive.files import fsync_file, publish, temporary_file
-
     axis_names = sorted({k for c in results.cases for k in c.parameters})
     with_rows = [c for c in results.cases if chunks[c.index]]
     # One value per case infers the type that one value per row would (results_table's lists).
     types = {name: _arrow_type([_param_value(c, name) for c in with_rows]) for name in axis_names}
-    groups: dict[int, list[int]] = {c.index: [] for c in results.cases}
-    with temporary_file(archive.table_dir, ".parquet") as temp:
+
+    def write(temp: Path) -> dict[int, list[int]]:
+        groups: dict[int, list[int]] = {c.index: [] for c in results.cases}
         writer = _GroupWriter(temp)
         for case in with_rows:
             pending, rows = [], 0
@@ -319,15 +316,9 @@ def write_results_streamed(
             if pending:
                 groups[case.index].append(writer.write(pending))
         writer.close()
-        fsync_file(temp)
-        digest = _file_sha256(temp)
-        relative = f"{digest[:2]}/{digest}.parquet"
-        final = archive.table_dir / relative
-        publish(temp, final)
-    archive._register_artifact(
-        digest, RESULTS_TABLE, relative, final.stat().st_size, PARQUET_MEDIA_TYPE, None, None, results.study.id
-    )
-    return final, groups
+        return groups
+
+    return archive.write_parquet_with(results.study.id, write, kind=RESULTS_TABLE)
 
 
 class _GroupWriter:
@@ -378,14 +369,6 @@ def _arrow_type(values: list):
     import pyarrow as pa
 
     return pa.array(values).type
-
-
-def _file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while block := fh.read(1 << 20):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _streamed_statistics(results: StudyResults, path: Path, groups: dict[int, list[int]]) -> None:
