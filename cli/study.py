@@ -84,9 +84,9 @@ def load_study_spec(path: Path):
 
 
 def _work_in_threads(archive, study_id: int, workers: int, poll) -> None:
-    """Execute the study's runs in ``workers`` threads (each rides with one kernel thread, or a lone
-    worker with all cores), calling
-    ``poll()`` every quarter second until they are done; a thread's error is raised here."""
+    """Execute the study's runs in ``workers`` threads (each rides with one kernel thread, a lone
+    worker with all cores), calling ``poll()`` every quarter second until they are done; a thread's
+    error is raised here."""
     import threading
 
     from archive.execute import work, worker_name
