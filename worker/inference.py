@@ -20,7 +20,6 @@ the same report (both computations are deterministic).
 from __future__ import annotations
 
 import logging
-import threading
 import time
 
 from celery import signals
@@ -31,7 +30,7 @@ from archive.inference_run import execute_job
 from archive.queue import queue_length, settings_of
 from archive.store import Archive, NotFoundError
 from worker.celery_app import app
-from worker.tasks import process_archive
+from worker.tasks import RecoveryLoop, process_archive
 
 log = logging.getLogger(__name__)
 
@@ -68,44 +67,23 @@ def recover_jobs(celery, archive: Archive) -> tuple[list[int], list[int], list[i
     return requeued, failed, published
 
 
-class JobRecoveryLoop(threading.Thread):
-    """Runs ``recover_jobs`` every ``recovery_interval_s`` in a worker's main process."""
-
-    def __init__(self, celery):
-        super().__init__(name="sledyne-inference-recovery", daemon=True)
-        self.celery = celery
-        self.stopping = threading.Event()
-
-    def run(self) -> None:
-        import redis
-
-        settings = settings_of(self.celery)
-        archive = Archive.open(settings)
-        interval = settings.recovery_interval_s
-        try:
-            while not self.stopping.wait(interval):
-                try:
-                    client = redis.Redis.from_url(settings.broker_url, socket_timeout=2, socket_connect_timeout=2)
-                    if not client.set(RECOVERY_LOCK, worker_name(), nx=True, px=max(1, int(interval * 900))):
-                        continue
-                    requeued, failed, published = recover_jobs(self.celery, archive)
-                    if requeued or failed or published:
-                        log.warning("job recovery: requeued %s, failed %s, published %s", requeued, failed, published)
-                except redis.RedisError as exc:
-                    log.warning("job recovery skipped, broker unreachable: %s", exc)
-                except Exception:
-                    log.exception("job recovery pass failed")
-        finally:
-            archive.close()
+def _job_recovery(celery, archive: Archive) -> str | None:
+    """``recover_jobs`` as ``RecoveryLoop`` runs it: what it did, None when nothing."""
+    requeued, failed, published = recover_jobs(celery, archive)
+    if requeued or failed or published:
+        return f"requeued {requeued}, failed {failed}, published {published}"
+    return None
 
 
-_LOOP: JobRecoveryLoop | None = None
+_LOOP: RecoveryLoop | None = None
 
 
 @signals.worker_ready.connect
 def _start_recovery(sender=None, **_):
     global _LOOP
-    _LOOP = JobRecoveryLoop(sender.app if sender is not None else app)
+    _LOOP = RecoveryLoop(
+        sender.app if sender is not None else app, _job_recovery, lock=RECOVERY_LOCK, label="job recovery"
+    )
     _LOOP.start()
 
 

@@ -193,13 +193,16 @@ def recover(celery, archive: Archive) -> Recovery:
 
 
 class RecoveryLoop(threading.Thread):
-    """Runs ``recover`` every ``recovery_interval_s`` in a worker's main process. Every worker runs
-    one; a Redis lock lets one of them act per interval (the rest would only repeat the same
-    conditional updates)."""
+    """Runs a recovery pass every ``recovery_interval_s`` in a worker's main process: ``recover``
+    (studies) here, ``worker.inference.recover_jobs`` (calibration and update jobs) there. Every
+    worker runs one of each; a Redis lock per pass lets one worker act per interval (the rest would
+    only repeat the same conditional updates). ``recover_pass(celery, archive)`` returns what it did,
+    falsy when nothing; that is logged under ``label``."""
 
-    def __init__(self, celery):
-        super().__init__(name="sledyne-recovery", daemon=True)
-        self.celery = celery
+    def __init__(self, celery, recover_pass=None, *, lock: str = RECOVERY_LOCK, label: str = "recovery"):
+        super().__init__(name=f"sledyne-{label.replace(' ', '-')}", daemon=True)
+        self.celery, self.lock, self.label = celery, lock, label
+        self.recover_pass = recover_pass or _study_recovery
         self.stopping = threading.Event()
 
     def run(self) -> None:
@@ -212,17 +215,23 @@ class RecoveryLoop(threading.Thread):
             while not self.stopping.wait(interval):
                 try:
                     client = redis.Redis.from_url(settings.broker_url, socket_timeout=2, socket_connect_timeout=2)
-                    if not client.set(RECOVERY_LOCK, worker_name(), nx=True, px=max(1, int(interval * 900))):
+                    if not client.set(self.lock, worker_name(), nx=True, px=max(1, int(interval * 900))):
                         continue
-                    result = recover(self.celery, archive)
-                    if result.requeued or result.failed or result.redispatched:
-                        log.warning("recovery: %s", result)
+                    done = self.recover_pass(self.celery, archive)
+                    if done:
+                        log.warning("%s: %s", self.label, done)
                 except redis.RedisError as exc:
-                    log.warning("recovery skipped, broker unreachable: %s", exc)
+                    log.warning("%s skipped, broker unreachable: %s", self.label, exc)
                 except Exception:
-                    log.exception("recovery pass failed")
+                    log.exception("%s pass failed", self.label)
         finally:
             archive.close()
+
+
+def _study_recovery(celery, archive: Archive) -> Recovery | None:
+    """``recover``, None when it did nothing (nothing to log)."""
+    result = recover(celery, archive)
+    return result if result.requeued or result.failed or result.redispatched else None
 
 
 _LOOP: RecoveryLoop | None = None
