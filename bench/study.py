@@ -6,10 +6,11 @@ executor (``solver.study.ensemble.run_chunk``: profile generation, integration, 
 as a fraction of the total. Also the time to expand and validate a 10⁵-ride study.
 
 And the kernel's own throughput, measured in this process as ``bench/ride.py`` measures it (the
-thesis baseline ride, 256 rails drawn beforehand, all cores, the best of 3), before and after the
-studies (the better of the two is kept), and the ensemble study's rides/s as a fraction of it:
-``study_over_kernel`` (issue 18's target: at least 0.85). Timings on a shared machine are noisy:
-compare only figures of one run.
+thesis baseline ride, 256 rails drawn beforehand, all cores, the best of 3), before the studies and
+after each ensemble run, and each ensemble run's rides/s as a fraction of the better of the two
+kernel figures beside it; ``study_over_kernel`` is the median of those (issue 18's target: at least
+0.85). The development host's speed drifts by a third within minutes, which is why each run is set
+against the kernel measured next to it: compare only figures of one run.
 
 Run: ``.venv/bin/python bench/study.py [--workers N] [--ensemble-only] [--repeat N] [--json]``.
 """
@@ -24,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,6 +99,7 @@ def main() -> None:
     args = ap.parse_args()
     figures = {}
     kernel = [kernel_rides_per_s()]
+    ratios = []  # each ensemble run against the better of the kernel figures just before and after it
     names = ["thesis_ensemble"] * max(1, args.repeat)
     if not args.ensemble_only:
         names.insert(0, "thesis_study")
@@ -111,6 +114,12 @@ def main() -> None:
                 f"{doc['elapsed_s']:6.2f} s study, {rides / doc['elapsed_s']:8,.0f} rides/s; "
                 f"chunk executor {inside:6.2f} s summed over workers"
             )
+            if name == "thesis_ensemble":
+                kernel.append(kernel_rides_per_s())
+                ratios.append(rides / doc["elapsed_s"] / max(kernel[-2:]))
+                print(
+                    f"  kernel before / after it: {kernel[-2]:,.0f} / {kernel[-1]:,.0f} rides/s: {ratios[-1]:.2f} of the better"
+                )
             if name in figures and figures[name]["study_s"] <= doc["elapsed_s"]:
                 continue  # a repeat that was no faster
             figures[name] = {
@@ -121,15 +130,16 @@ def main() -> None:
                 "solver_s_summed_over_workers": inside,
                 "worker_busy_s": busy,
             }
-    kernel.append(kernel_rides_per_s())
     ens = figures["thesis_ensemble"]
     figures["kernel_rides_per_s"] = max(kernel)
-    figures["kernel_rides_per_s_before_after"] = kernel
-    figures["study_over_kernel"] = ens["rides_per_s"] / max(kernel)
+    figures["kernel_rides_per_s_measured"] = kernel
+    figures["study_over_kernel_runs"] = ratios
+    figures["study_over_kernel"] = float(np.median(ratios))
     print(
-        "kernel (bench/ride.py's ensemble, this process, before / after): "
+        "kernel (bench/ride.py's ensemble, this process, before, between and after the runs): "
         + " / ".join(f"{k:,.0f}" for k in kernel)
-        + f" rides/s; the ensemble study reaches {figures['study_over_kernel']:.2f} of the better (target 0.85)"
+        + f" rides/s; the ensemble study reaches {figures['study_over_kernel']:.2f} of the kernel (the median of its "
+        "runs, each against the better kernel figure beside it; target 0.85)"
     )
     overhead = max(0.0, 1.0 - ens["solver_s_summed_over_workers"] / ens["worker_busy_s"])
     figures["archive_overhead_fraction"] = overhead
