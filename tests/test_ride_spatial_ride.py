@@ -26,6 +26,13 @@ GRIDS = {"F1": 61, "F2": 63, "A1": 11, "A2": 13}
 V, SPACING = 24000.0, 10.0  # in/s, in
 
 
+@pytest.fixture(autouse=True)
+def default_kernel(monkeypatch):
+    """The product's default evaluation (``fast``), which the rest of the suite leaves for the
+    generic one (tests/conftest.py)."""
+    monkeypatch.setattr("solver.ride.spatial.integrator.KERNEL", "fast")
+
+
 @pytest.fixture(scope="module")
 def system():
     laws = [

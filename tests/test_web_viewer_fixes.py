@@ -192,8 +192,11 @@ def test_opening_the_deformation_tab_shows_the_shape_and_peak_at_f1_can_be_picke
     assert first.startswith("peak at F1") and panel.case.value == first
     headless.choose(page, "Load case", first)
     assert headless.wait_until(lambda: session.layer_name == "Deformed shape", timeout_s=10)
-    for tag in ("max", "min"):
-        assert session.scene.get_handle_by_name(f"/deformation/shape/{tag}") is not None
+    # The layer is named before its meshes are added (seen once: the max shape not there yet).
+    shapes = [f"/deformation/shape/{tag}" for tag in ("max", "min")]
+    assert headless.wait_until(
+        lambda: all(session.scene.get_handle_by_name(n) is not None for n in shapes), timeout_s=10
+    )
 
 
 @needs_chromium
@@ -243,6 +246,11 @@ def test_the_deformed_shape_draws_the_legends_colours(page, session):
 @needs_chromium
 @pytest.mark.browser
 def test_colour_bar_over_the_view_triad_view_buttons_and_the_png(page, session):
+    # The strain-energy legend is the deformed shape's: shown here, not left to an earlier test (run
+    # alone, or after another test on its xdist worker, the page showed the model without it).
+    assert headless.wait_until(lambda: session.panels["Deformation"].fringe is not None, timeout_s=60)
+    headless.open_tab(page, "Deformation")
+    assert headless.wait_until(lambda: session.layer_name == "Deformed shape", timeout_s=20)
     bar = page.locator("div[style*='position:fixed']").filter(has_text="strain-energy density").first
     bar.wait_for(timeout=10_000)
     box, canvas = bar.bounding_box(), page.locator("canvas").first.bounding_box()
