@@ -127,3 +127,43 @@ def test_cli_study_json_and_thesis_tables(tmp_path):
     assert len(out["cases"]) == 4
     assert out["cases"][0]["realizations"] == 1
     assert set(out["cases"][0]["table3"]) == {"F1", "F2", "A1", "A2"}
+
+
+def _cli_study(doc: dict, tmp_path, name: str, workers: str):
+    spec = tmp_path / f"{name}.yaml"
+    spec.write_text(yaml.safe_dump(doc))
+    out = tmp_path / name
+    cmd = [sys.executable, "-m", "cli", "study", str(spec), "--out", str(out), "--workers", workers, "--quiet"]
+    return subprocess.run([*cmd, "--json"], capture_output=True, text=True), out
+
+
+def test_cli_worker_threads_ride_what_one_thread_rides_each_chunk_once(tmp_path):
+    """``sledyne study`` executes its chunks in worker threads of its process by default: the same
+    arrays as in the calling thread (--workers 0), every chunk claimed once under a thread's own
+    worker name, and a case that cannot run failed with its reason (exit 1)."""
+    doc = small_study(realizations=4, chunk=1)  # 2 cases × 4 chunks for 3 threads
+    threaded, out_threads = _cli_study(doc, tmp_path, "threads", "3")
+    alone, out_alone = _cli_study(doc, tmp_path, "alone", "0")
+    assert threaded.returncode == alone.returncode == 0, threaded.stderr + alone.stderr
+    results, runs = [], []
+    for out in (out_threads, out_alone):
+        with Archive.open(ArchiveSettings(data_dir=out)) as a:
+            study = a.list_studies().items[-1]
+            runs.append([m.run for m in a.study_runs(study.id)])
+            results.append(collect(a, study.id))
+    for done in runs:
+        assert len(done) == 8 and all(r.status == RunStatus.SUCCEEDED and r.attempt == 1 for r in done)
+    # host:pid.i: one process, the threads 0, 1 and 2 (which of them took a chunk is the scheduler's)
+    names = {r.worker.rpartition(":")[2] for r in runs[0]}
+    assert len({n.partition(".")[0] for n in names}) == 1 and {n.partition(".")[2] for n in names} <= {"0", "1", "2"}
+    for a, b in zip(*(r.cases for r in results), strict=True):
+        for name in ("peak_force", "strain_energy", "peak_accelerations", "realization"):
+            np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
+
+    bad = small_study(realizations=2, chunk=1)
+    bad["base"]["slippers"]["grids"]["F1"] = 99999  # not a grid of the model
+    failed, out = _cli_study(bad, tmp_path, "bad", "2")
+    assert failed.returncode == 1, failed.stderr
+    with Archive.open(ArchiveSettings(data_dir=out)) as a:
+        runs = [m.run for m in a.study_runs(a.list_studies().items[-1].id)]
+    assert runs and all(r.status == RunStatus.FAILED and "grid 99999" in r.error["message"] for r in runs)
