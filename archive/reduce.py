@@ -62,30 +62,17 @@ def load_spec(study: StudyRecord) -> StudySpec:
 
 def collect(archive: Archive, study_id: int) -> StudyResults:
     """Every finished chunk of the study, concatenated per case in realization order."""
-    study = archive.get_study(study_id)
-    spec = load_spec(study)
-    cases = {c.index: CaseResults(c.index, dict(c.parameters), {}, 0) for c in archive.list_cases(study_id)}
-    pieces: dict[int, list] = {i: [] for i in cases}
-    meta = None
-    entropy = None
-    for member in archive.study_runs(study_id):
-        run = member.run
-        entropy = run.seed_entropy if entropy is None else entropy
-        if run.status == RunStatus.SUCCEEDED and run.arrays_hash:
-            pieces[member.case_index].append((member.realization, archive.arrays.get(run.arrays_hash)))
-            meta = meta or run.summary
-        elif run.status == RunStatus.FAILED:
-            cases[member.case_index].failed_runs.append({"realization": member.realization, "error": run.error})
-    for index, parts in pieces.items():
-        parts.sort(key=lambda p: p[0])
+    return _collected(archive, archive.get_study(study_id))
+
+
+def _collected(archive: Archive, study: StudyRecord) -> StudyResults:
+    results, chunks = _cases_and_chunks(archive, study)
+    for case in results.cases:
+        parts = [archive.arrays.get(digest) for _, digest, _ in chunks[case.index]]
         if parts:
-            names = parts[0][1].keys()
-            cases[index].arrays = {n: np.concatenate([p[1][n] for p in parts]) for n in names}
-            cases[index].realizations_done = len(cases[index].arrays["status"])
-    meta = meta or {"slippers": [], "dof_names": [], "units": "in-lbf-s"}
-    return StudyResults(
-        study, spec, [cases[i] for i in sorted(cases)], meta["slippers"], meta["dof_names"], meta["units"], entropy
-    )
+            case.arrays = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
+            case.realizations_done = len(case.arrays["status"])
+    return results
 
 
 def results_table(results: StudyResults):
@@ -143,7 +130,7 @@ def reduce(archive: Archive, study_id: int) -> tuple[StudyResults, Path | None]:
     study = archive.get_study(study_id)
     if streams(load_spec(study)):
         return reduce_streamed(archive, study)
-    results = collect(archive, study_id)
+    results = _collected(archive, study)
     mark_outcome(archive, results)  # before the tables: a job reads as finished once they exist
     path = None
     if any(c.arrays for c in results.cases):
@@ -246,7 +233,7 @@ def reduce_streamed(archive: Archive, study: StudyRecord) -> tuple[StudyResults,
     the runs' summaries, the Parquet table one chunk at a time, the statistics from its columns."""
     from solver.study.tables import CaseSummary
 
-    results, chunks = _plan_streamed(archive, study)
+    results, chunks = _cases_and_chunks(archive, study)
     for case in results.cases:
         hashes = [h for _, h, _ in chunks[case.index]]
         if hashes:
@@ -268,7 +255,7 @@ def reduce_streamed(archive: Archive, study: StudyRecord) -> tuple[StudyResults,
     return results, path
 
 
-def _plan_streamed(archive: Archive, study: StudyRecord) -> tuple[StudyResults, dict[int, list]]:
+def _cases_and_chunks(archive: Archive, study: StudyRecord) -> tuple[StudyResults, dict[int, list]]:
     """The study's cases (without arrays) and, per case, its succeeded chunks in realization order
     as (first realization, arrays hash, run summary)."""
     spec = load_spec(study)

@@ -8,7 +8,7 @@ writes the per-realization Parquet table and prints the summary tables.
 Why threads, not processes: the ride kernel runs without the GIL, so threads ride in parallel as
 processes would, but they share one copy of the model, its modes and the loaded kernels. Worker
 processes each paid about a second for imports, kernels and modes before their first ride, a
-sixth of the 6,000-ride thesis ensemble's time (docs/studies.md, "Speed").
+sixth of the 6,000-ride thesis ensemble's time (docs/design.md §8, "Study throughput").
 
 ``sledyne study delete ID`` deletes a finished or canceled study from the archive at ``--out``
 with the retention of ``DELETE /api/v1/studies/{id}`` (``Archive.delete_study``, docs/service.md):

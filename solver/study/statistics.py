@@ -225,9 +225,14 @@ def _sorted_rows(S: np.ndarray, periods: tuple[float, ...]) -> list[dict]:
 
 
 @lru_cache(maxsize=64)
+def maritz_jarrett_rank(n: int, p: float) -> int:
+    """m = ⌊pn + ½⌋ clipped to [1, n]: the order statistic X_(m) whose bootstrap spread is the SE."""
+    return min(max(math.floor(p * n + 0.5), 1), n)
+
+
 def _maritz_jarrett_weights(n: int, p: float) -> np.ndarray:
     """W_i = P(X*_(m) = x_(i)) for a bootstrap resample: Beta(m, n − m + 1) CDF differences at i/n."""
-    m = min(max(math.floor(p * n + 0.5), 1), n)
+    m = maritz_jarrett_rank(n, p)
     cdf = special.betainc(m, n - m + 1, np.arange(n + 1) / n)
     weights = np.diff(cdf)
     weights.flags.writeable = False

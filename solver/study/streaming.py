@@ -39,7 +39,13 @@ from functools import lru_cache
 import numpy as np
 from scipy import special
 
-from solver.study.statistics import DEFAULT_RETURN_PERIODS, GumbelFit, _json_float, _reduced_variate
+from solver.study.statistics import (
+    DEFAULT_RETURN_PERIODS,
+    GumbelFit,
+    _json_float,
+    _reduced_variate,
+    maritz_jarrett_rank,
+)
 
 PERCENTILES = (50.0, 90.0, 95.0, 99.0, 99.9, 99.99)
 BINS = 1 << 16  # key intervals per selection pass
@@ -337,14 +343,9 @@ def _type7(order: _Order, n: int, p: float) -> float:
     return float(b - d * (1 - g)) if g >= 0.5 else float(a + d * g)
 
 
-def _mj_rank(n: int, q: float) -> int:
-    """m = ⌊qn + ½⌋ clipped to [1, n], as ``statistics._maritz_jarrett_weights`` has it."""
-    return min(max(math.floor(q * n + 0.5), 1), n)
-
-
 def _mj_window(n: int, q: float) -> tuple[int, int]:
     """1-based ranks [i0, i1] outside which Beta(m, n − m + 1) has mass < MJ_TAIL."""
-    m = _mj_rank(n, q)
+    m = maritz_jarrett_rank(n, q)
     a, b = m, n - m + 1
     lo = special.betaincinv(a, b, MJ_TAIL / 2)
     hi = 1.0 - special.betaincinv(b, a, MJ_TAIL / 2)  # I_x(a, b) = 1 − I_{1−x}(b, a)
@@ -352,7 +353,7 @@ def _mj_window(n: int, q: float) -> tuple[int, int]:
 
 
 def _maritz_jarrett(order: _Order, n: int, q: float) -> float:
-    m = _mj_rank(n, q)
+    m = maritz_jarrett_rank(n, q)
     i0, i1 = _mj_window(n, q)
     weights = np.diff(special.betainc(m, n - m + 1, np.arange(i0 - 1, i1 + 1) / n))
     x = order.take(np.arange(i0 - 1, i1))

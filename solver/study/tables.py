@@ -71,14 +71,21 @@ def realizations_of(case: CaseData) -> int:
     return a.realizations if isinstance(a, CaseSummary) else len(a.get("status", []))
 
 
+def _quantities(slippers: list[str], dof_names: list[str], names) -> list[tuple[str, str, tuple[int, ...]]]:
+    """Every peak quantity the statistics summarize, in their order: (its name, the chunk array it
+    is read from, its index in that array after the realization's), given the arrays' names."""
+    out = [("max_node_acceleration", "max_node_acceleration", ())]
+    for s, name in enumerate(slippers):
+        out += [(f"{name}.peak_force", "peak_force", (s,)), (f"{name}.strain_energy", "strain_energy", (s,))]
+        out += [(f"{name}.{extra}", extra, (s,)) for extra in ("peak_vertical_force", "peak_lateral_force")
+                if extra in names]  # fmt: skip  # the 3-D ride's directions
+        out += [(f"{name}.{dof}dd", "peak_accelerations", (s, d)) for d, dof in enumerate(dof_names)]
+    return out
+
+
 def statistics_names(slippers: list[str], dof_names: list[str], names) -> list[str]:
     """The quantities ``quantity_statistics`` summarizes, in its order, given the arrays' names."""
-    out = ["max_node_acceleration"]
-    for name in slippers:
-        out += [f"{name}.peak_force", f"{name}.strain_energy"]
-        out += [f"{name}.{extra}" for extra in ("peak_vertical_force", "peak_lateral_force") if extra in names]
-        out += [f"{name}.{dof}dd" for dof in dof_names]
-    return out
+    return [quantity for quantity, _, _ in _quantities(slippers, dof_names, names)]
 
 
 def label(value) -> str:
@@ -98,15 +105,7 @@ def _slipper_order(slippers: list[str]) -> list[int]:
 def quantity_statistics(case: CaseData, slippers: list[str], dof_names: list[str]) -> dict[str, dict]:
     """Ensemble statistics (as dicts) of every peak quantity of one case."""
     a = case.arrays
-    table = {"max_node_acceleration": a["max_node_acceleration"]}
-    for s, name in enumerate(slippers):
-        table[f"{name}.peak_force"] = a["peak_force"][:, s]
-        table[f"{name}.strain_energy"] = a["strain_energy"][:, s]
-        for extra in ("peak_vertical_force", "peak_lateral_force"):  # the 3-D ride's directions
-            if extra in a:
-                table[f"{name}.{extra}"] = a[extra][:, s]
-        for d, dof in enumerate(dof_names):
-            table[f"{name}.{dof}dd"] = a["peak_accelerations"][:, s, d]
+    table = {q: a[array][(slice(None), *index)] for q, array, index in _quantities(slippers, dof_names, a)}
     return {name: st.as_dict() for name, st in summarize(table).items()}
 
 
