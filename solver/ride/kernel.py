@@ -188,24 +188,42 @@ def fill_moved_rails(prof, tracks, ti, inv_spacing, last, rails, tag):
             fill_segment_rails(prof, tracks[s], ti[s], s, inv_spacing, rails, tag)
 
 
+# Three entries, not one with ``frozen`` and ``full`` flags: numba inlines a call's whole body, every
+# branch of it, before it knows the flags are constants, so each flag doubled the code compiled at
+# every call site (a third of a kernel's compile time, which is most of the test suite's).
+
+
 @_inline
-def evaluate(y, f, rails, ws, states, tag, shared, sled, frozen, full):
-    """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40).
+def evaluate(y, f, rails, ws, states, tag, shared, sled):
+    """f = dy/dt for every lane, y = (η, η̇): eqs. (16)-(19), (33), (40), with the contact states
+    decided from r, and each slipper's spring, damper, total, state and rail height stored in ``ws``
+    (the observer's).
 
     ``shared`` = (v, F_S, M_S, then eq. (44)'s fraction per slipper), common to the lanes
-    (``shared_values``).
-    ``frozen`` takes the contact states from ``states`` instead of deciding them from r (the
-    converged integrator between located contact changes). ``full`` stores each slipper's spring,
-    damper, total, state and rail height in ``ws`` (the observer's; the evaluation at a predicted
-    state needs none; the general path always stores them). The common case (not frozen, no sign
-    option) runs a loop without branches, which vectorizes; the others run ``_evaluate_general``.
+    (``shared_values``). The common case (no sign option) runs a loop without branches, which
+    vectorizes; the sign option runs ``_evaluate_general``.
     """
-    if frozen or sled.no_sign_change:
-        _evaluate_general(y, f, rails, ws, states, tag, shared, sled, frozen)
-    elif full:
+    if sled.no_sign_change:
+        _evaluate_general(y, f, rails, ws, states, tag, shared, sled, False)
+    else:
         _evaluate_natural(y, f, rails, ws, states, tag, shared, sled, True)
+
+
+@_inline
+def evaluate_predicted(y, f, rails, ws, states, tag, shared, sled):
+    """``evaluate`` at a predicted or intermediate state: the same f, and ``ws`` left as it is where
+    the natural path runs (nothing observes that state)."""
+    if sled.no_sign_change:
+        _evaluate_general(y, f, rails, ws, states, tag, shared, sled, False)
     else:
         _evaluate_natural(y, f, rails, ws, states, tag, shared, sled, False)
+
+
+@_inline
+def evaluate_frozen(y, f, rails, ws, states, tag, shared, sled):
+    """``evaluate`` with the contact states taken from ``states`` instead of decided from r (the
+    converged integrator between located contact changes); ``ws`` is stored."""
+    _evaluate_general(y, f, rails, ws, states, tag, shared, sled, True)
 
 
 @_inline

@@ -40,6 +40,7 @@ from solver.ride.kernel import (
     W_STATE,
     WS_ROWS,
     evaluate,
+    evaluate_frozen,
     fill_rails,
     observe_lanes,
     observe_slow,
@@ -124,14 +125,14 @@ def _rk4(y, fn, hs, t, y_out, stepper, work, tag, prof, sled, timeline):
     sh = _at(t + 0.5 * hs, timeline, sled.slippers, work, prof, tag)
     for i in range(m):
         yp[i] = y[i] + 0.5 * hs * fn[i]
-    evaluate(yp, k2, rails, ws, states, tag, sh, sled, True, False)
+    evaluate_frozen(yp, k2, rails, ws, states, tag, sh, sled)
     for i in range(m):
         yp[i] = y[i] + 0.5 * hs * k2[i]
-    evaluate(yp, k3, rails, ws, states, tag, sh, sled, True, False)
+    evaluate_frozen(yp, k3, rails, ws, states, tag, sh, sled)
     sh = _at(t + hs, timeline, sled.slippers, work, prof, tag)
     for i in range(m):
         yp[i] = y[i] + hs * k3[i]
-    evaluate(yp, k4, rails, ws, states, tag, sh, sled, True, False)
+    evaluate_frozen(yp, k4, rails, ws, states, tag, sh, sled)
     for i in range(m):
         y_out[i] = y[i] + (hs / 6.0) * (fn[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -152,11 +153,11 @@ def ride_lane(y, prof, tag, pieces, piece_seg, h_max, sample_dt, sled, timeline,
         seg[s] = piece_seg[0, s]
     sh = _at(t, timeline, slippers, work, prof, tag)
     # initial contact states as the state implies
-    evaluate(y, fh[0], rails, ws, states, tag, sh, sled, False, True)
+    evaluate(y, fh[0], rails, ws, states, tag, sh, sled)
     for s in range(N_SLOTS):
         st = ws[WS_ROWS * s + W_STATE]
         states[s] = st if gap[s] > 0.0 else (1.0 if st >= 0.0 else -1.0)
-    evaluate(y, fh[0], rails, ws, states, tag, sh, sled, True, True)
+    evaluate_frozen(y, fh[0], rails, ws, states, tag, sh, sled)
     observe_lanes(t, 0.0, y, fh[0], ws, tag, observer, out)
     observe_slow(t, y, fh[0], ws, tag, observer, out)
     hist_t = samples.t
@@ -176,7 +177,7 @@ def ride_lane(y, prof, tag, pieces, piece_seg, h_max, sample_dt, sled, timeline,
             seg[s] = piece_seg[p, s]
         if p > 0:  # the profile corner: new segments, f re-evaluated there, history restarted
             sh = _at(t, timeline, slippers, work, prof, tag)
-            evaluate(y, fh[cur], rails, ws, states, tag, sh, sled, True, True)
+            evaluate_frozen(y, fh[cur], rails, ws, states, tag, sh, sled)
         restart = True
         t_base, h, n_sub, k = t, 0.0, 0, 0
         while True:
@@ -201,11 +202,11 @@ def ride_lane(y, prof, tag, pieces, piece_seg, h_max, sample_dt, sled, timeline,
                 c = h / 24.0
                 for i in range(m):
                     yp[i] = y[i] + c * (55.0 * fn[i] - 59.0 * f1[i] + 37.0 * f2[i] - 9.0 * f3[i])
-                evaluate(yp, fp, rails, ws, states, tag, sh, sled, True, False)
+                evaluate_frozen(yp, fp, rails, ws, states, tag, sh, sled)
                 for i in range(m):
                     y_new[i] = y[i] + c * (9.0 * fp[i] + 19.0 * fn[i] - 5.0 * f1[i] + f2[i])
             nxt = (cur + 1) % 4
-            evaluate(y_new, fh[nxt], rails, ws, states, tag, sh, sled, True, True)
+            evaluate_frozen(y_new, fh[nxt], rails, ws, states, tag, sh, sled)
             # did a slipper change contact state inside the step? (zero gap: never, δ̄ = r either way)
             t_event, who, edge_of = t1 + 1.0, -1, 0.0
             if stuck < MAX_EVENTS_PER_STEP:
@@ -242,7 +243,7 @@ def ride_lane(y, prof, tag, pieces, piece_seg, h_max, sample_dt, sled, timeline,
                 old = states[who]
                 states[who] = (1.0 if edge_of > 0.0 else -1.0) if old == 0.0 else 0.0
                 sh = _at(t, timeline, slippers, work, prof, tag)
-                evaluate(y, fh[cur], rails, ws, states, tag, sh, sled, True, True)
+                evaluate_frozen(y, fh[cur], rails, ws, states, tag, sh, sled)
                 observe_lanes(t, h_taken, y, fh[cur], ws, tag, observer, out)
                 if observe_slow(t, y, fh[cur], ws, tag, observer, out):
                     counts[0], counts[1], counts[2] = steps, events, rows

@@ -31,6 +31,7 @@ from solver.ride.kernel import (
     T_FRAC,
     T_X,
     evaluate,
+    evaluate_predicted,
     fill_moved_rails,
     fill_rails,
     observe_lanes,
@@ -83,25 +84,26 @@ def rk4_combine(y, k1, k2, k3, k4, h):
 
 @_jit
 def _rk4_start(y, fn, stepper, work, tag, t, h, prof, sled, timeline):
-    """One classical RK4 step from t to t + h (y in place); returns the shared values at t + h."""
-    yp, k2, k3, k4 = stepper.yp, stepper.k2, stepper.k3, stepper.k4
+    """One classical RK4 step from t to t + h (y in place); returns the shared values at t + h.
+
+    Its three stages (at t + h/2, t + h/2, t + h) are one loop, so that the evaluation is inlined
+    once instead of three times (compile time, not speed: this runs three steps a ride)."""
+    yp = stepper.yp
     rails, ws, states, tf, ti, seg = work.rails, work.ws, work.states, work.tf, work.ti, work.seg
     tracks, offsets = sled.slippers.track, sled.slippers.offset
     inv_spacing = timeline.inv_spacing
     n_st = prof.shape[1]
-    time_info(t + 0.5 * h, timeline, offsets, n_st, seg, tf, ti)
-    fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-    sh = shared_values(tf)
-    rk4_stage(yp, y, fn, 0.5 * h)
-    evaluate(yp, k2, rails, ws, states, tag, sh, sled, False, False)
-    rk4_stage(yp, y, k2, 0.5 * h)
-    evaluate(yp, k3, rails, ws, states, tag, sh, sled, False, False)
-    time_info(t + h, timeline, offsets, n_st, seg, tf, ti)
-    fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
-    sh = shared_values(tf)
-    rk4_stage(yp, y, k3, h)
-    evaluate(yp, k4, rails, ws, states, tag, sh, sled, False, False)
-    rk4_combine(y, fn, k2, k3, k4, h)
+    slopes = (fn, stepper.k2, stepper.k3)  # k1 = f(t, y), then the stages' k2, k3
+    stage_out = (stepper.k2, stepper.k3, stepper.k4)
+    for stage in range(3):
+        a = 0.5 * h if stage < 2 else h
+        if stage != 1:  # the second stage is at the first one's time
+            time_info(t + a, timeline, offsets, n_st, seg, tf, ti)
+            fill_rails(prof, tracks, ti, inv_spacing, rails, tag)
+        sh = shared_values(tf)
+        rk4_stage(yp, y, slopes[stage], a)
+        evaluate_predicted(yp, stage_out[stage], rails, ws, states, tag, sh, sled)
+    rk4_combine(y, fn, stepper.k2, stepper.k3, stepper.k4, h)
     return sh
 
 
@@ -161,7 +163,7 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sled, timeline, observer, wo
         return shared_values(tf)
 
     sh = at(t0)
-    evaluate(y, fh[0], rails, ws, states, tag, sh, sled, False, True)
+    evaluate(y, fh[0], rails, ws, states, tag, sh, sled)
     observe_lanes(t0, 0.0, y, fh[0], ws, tag, observer, out)
     n_diverged += observe_slow(t0, y, fh[0], ws, tag, observer, out)
     if every > 0:
@@ -180,9 +182,9 @@ def ride_batch(y, prof, tag, t0, h, n_steps, every, sled, timeline, observer, wo
             sh = shared_values(sched_f[step])
             X1 = sched_f[step, T_X]
             predict(yp, y, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], fh[(step - 4) % 4], c)
-            evaluate(yp, fp, rails, ws, states, tag, sh, sled, False, False)
+            evaluate_predicted(yp, fp, rails, ws, states, tag, sh, sled)
             correct(y, fp, fn, fh[(step - 2) % 4], fh[(step - 3) % 4], c)
-        evaluate(y, fnew, rails, ws, states, tag, sh, sled, False, True)
+        evaluate(y, fnew, rails, ws, states, tag, sh, sled)
         if observe_lanes(t1, h, y, fnew, ws, tag, observer, out):
             n_diverged += observe_slow_inline(t1, y, fnew, ws, tag, observer, out)
         if n_diverged == VL:

@@ -97,17 +97,22 @@ def _at(i, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, 
 
 @_jit
 def _rk4_start(y, fn, step, h, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, mats, work, tag):
-    """One classical RK4 step (y in place) over half steps 2(step−1) … 2·step."""
-    yp, k2, k3, k4 = work.yp, work.k2, work.k3, work.k4
-    v = _at(2 * step - 1, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
-    rk4_stage(yp, y, fn, 0.5 * h)
-    evaluate(yp, k2, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
-    rk4_stage(yp, y, k2, 0.5 * h)
-    evaluate(yp, k3, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
-    v = _at(2 * step, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
-    rk4_stage(yp, y, k3, h)
-    evaluate(yp, k4, work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats, False)
-    rk4_combine(y, fn, k2, k3, k4, h)
+    """One classical RK4 step (y in place) over half steps 2(step−1) … 2·step.
+
+    Its three stages (at half steps 2·step − 1, 2·step − 1, 2·step) are one loop, so that the
+    evaluation is inlined once instead of three times (compile time: this runs three steps a ride)."""
+    yp = work.yp
+    slopes = (fn, work.k2, work.k3)  # k1 = f(t, y), then the stages' k2, k3
+    stage_out = (work.k2, work.k3, work.k4)
+    v = 0.0
+    for stage in range(3):
+        a = 0.5 * h if stage < 2 else h
+        if stage != 1:  # the second stage is at the first one's time
+            v = _at(2 * step - 1 + stage // 2, sched, load_g, load_a, load_aero, prof, contacts, inv_spacing, work, tag)
+        rk4_stage(yp, y, slopes[stage], a)
+        evaluate(yp, stage_out[stage], work.rails, work.ws, work.acc, tag, v, work.fraction, work.load, contacts, mats,
+                 False)  # fmt: skip
+    rk4_combine(y, fn, work.k2, work.k3, work.k4, h)
 
 
 @_inline
