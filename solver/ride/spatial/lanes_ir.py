@@ -4,8 +4,8 @@ Neither of LLVM's vectorizers takes numba's version of such a body: the loop vec
 alias checks between every array and gives up on short lane counts, and the SLP vectorizer does not
 pack numba's indexed loads. So the program is emitted as IR on ``<WIDTH x double>`` (or ``double``
 when the lane count is not a multiple of the width) in a loop over groups of lanes, as a numba
-intrinsic. WIDTH is 8 where the CPU numba compiles for has AVX-512 (32 vector registers, twice the
-lanes an instruction: the bench sled rides 1.3-1.4× faster than on 4) and 4 (AVX2) elsewhere. The
+intrinsic. WIDTH is 8: on AVX-512 that is one register (the bench sled rode 1.3-1.4× faster than on
+4), on AVX2 two, whose independent halves hide the multiply-add latency (1.4-1.9× faster). The
 operations are the ones numba emits for the same source, with no fast-math flags, so each lane has
 the bits it would have alone: ``fma`` is ``llvm.fma``, the contact law is ``contact.natural_slipper_force``'s
 comparisons and selects.
@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import os
 
-import numba
-from llvmlite import binding as llvm
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
@@ -35,16 +33,16 @@ ARRAYS = ("y", "f", "rails", "ws")
 
 
 def _host_width() -> int:
-    """8 doubles a vector where numba compiles for the host and the host has AVX-512F, else 4;
-    $SLEDYNE_LANE_WIDTH (1, 4 or 8) overrides it (to measure one against the other)."""
+    """8 doubles a vector, whatever the host: one AVX-512 register, or two AVX2 registers whose
+    independent halves keep both multiply-add pipes busy where one 4-lane chain waits on its own
+    latency (the bench sled on a 2-core Zen 3: 532-578 rides/s at 8 against 292-398 at 4; 16 spills
+    and rode 357). $SLEDYNE_LANE_WIDTH (1, 4 or 8) overrides it (to measure one against the other)."""
     forced = os.environ.get("SLEDYNE_LANE_WIDTH")
     if forced:
         if forced not in ("1", "4", "8"):
             raise ValueError(f"SLEDYNE_LANE_WIDTH must be 1, 4 or 8, not {forced!r}")
         return int(forced)
-    if numba.config.CPU_NAME or numba.config.CPU_FEATURES:  # compiled for another CPU: its features unknown here
-        return 4
-    return 8 if llvm.get_host_cpu_features().get("avx512f", False) else 4
+    return 8
 
 
 WIDTH = _host_width()
