@@ -6,7 +6,7 @@ into ``integrators/sledyne.py``'s loop, are part of that loop's cached machine c
 edit (or a ``git pull``) that touches ``kernel.py`` but not ``sledyne.py``, the integrator would
 go on running the old kernel without a word. So, at import, a fingerprint of every source file
 of the compiled packages is compared with the one stored beside their caches, and on a mismatch
-those caches are deleted (numba compiles afresh, about a minute). A read-only installation
+those caches are deleted (numba compiles afresh, 20–40 s a kernel variant). A read-only installation
 leaves numba to cache in its user-wide directory, which this does not manage.
 """
 
