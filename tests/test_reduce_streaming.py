@@ -19,10 +19,11 @@ from archive.settings import ArchiveSettings
 from archive.store import Archive
 from archive.submission import submit
 from solver.study.spec import StudySpec
+from solver.study.statistics import PERCENTILE_KEYS
 from solver.study.tables import CaseData, CaseSummary, quantity_statistics, statistics_names, tables_document
 
-EXACT = ("n", "n_excluded", "min", "max", "p50", "p90", "p95", "p99")
-CLOSE = ("mean", "std", "se_mean", "se_p99")
+EXACT = ("n", "n_excluded", "min", "max", *PERCENTILE_KEYS, "exceedance_thinned")
+CLOSE = ("mean", "std", "se_mean", *("se_" + k for k in PERCENTILE_KEYS))
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +76,7 @@ def test_every_statistic_matches_the_in_memory_document(both):
         assert sorted(mine["statistics"]) == sorted(theirs["statistics"])  # stored: canonical (sorted) JSON
         for name, ref in theirs["statistics"].items():
             st = mine["statistics"][name]
-            assert set(ref) <= set(st), name
+            assert set(ref) == set(st), name  # the same keys, small study or streamed
             for key in EXACT:
                 assert st[key] == ref[key], (name, key)
             for key in CLOSE:

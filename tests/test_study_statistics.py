@@ -14,7 +14,14 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from solver.study.statistics import EnsembleStatistics, ensemble_statistics, summarize
+from solver.study.statistics import (
+    PERCENTILES,
+    SCALAR_STATISTICS,
+    EnsembleStatistics,
+    ensemble_statistics,
+    percentile_key,
+    summarize,
+)
 
 EULER_GAMMA = 0.5772156649015329
 
@@ -55,13 +62,26 @@ def test_two_values_by_hand():
 
 
 @pytest.mark.parametrize("n", [3, 5])
-def test_percentile_standard_error_is_the_exact_bootstrap_by_enumeration(n):
-    """Every one of the nⁿ equally likely resamples enumerated: the variance of X*_(m), m = ⌊0.99n + ½⌋."""
+@pytest.mark.parametrize("p", PERCENTILES)
+def test_percentile_standard_error_is_the_exact_bootstrap_by_enumeration(n, p):
+    """Every one of the nⁿ equally likely resamples enumerated: the variance of X*_(m), m = ⌊pn + ½⌋
+    clipped to [1, n], for every percentile the statistics report."""
     x = np.array([0.3, 1.7, 2.2, 5.0, 9.1][:n])
-    m = math.floor(0.99 * n + 0.5)
+    m = min(max(math.floor(p / 100 * n + 0.5), 1), n)
     resamples = np.array(list(itertools.product(x, repeat=n)))
     order_statistic = np.sort(resamples, axis=1)[:, m - 1]
-    assert ensemble_statistics(x).se_p99 == pytest.approx(order_statistic.std(ddof=0), rel=1e-12)
+    se = getattr(ensemble_statistics(x), "se_" + percentile_key(p))
+    assert se == pytest.approx(order_statistic.std(ddof=0), rel=1e-12, abs=1e-15)
+
+
+def test_every_percentile_is_numpys_and_every_key_is_in_the_document():
+    x = np.random.default_rng(7).gumbel(10.0, 2.0, 997)
+    s = ensemble_statistics(x)
+    for p in PERCENTILES:
+        assert s.percentile(p) == getattr(s, percentile_key(p)) == np.percentile(x, p)
+    doc = s.as_dict()
+    assert [k for k in doc if k in SCALAR_STATISTICS] == list(SCALAR_STATISTICS)
+    assert doc["p99_99"] == np.percentile(x, 99.99) and doc["exceedance_thinned"] is False
 
 
 def test_percentile_standard_error_matches_a_plain_bootstrap():
@@ -230,7 +250,7 @@ def test_no_values():
         s = ensemble_statistics(values)
         assert s.n == 0
         assert s.n_excluded == len(values)
-        for name in ("mean", "std", "min", "max", "p50", "p99", "se_mean", "se_p99"):
+        for name in SCALAR_STATISTICS[2:]:
             assert math.isnan(getattr(s, name))
         assert s.exceedance_values.size == 0
         assert s.exceedance_probabilities.size == 0
@@ -253,8 +273,8 @@ def test_constant_sample():
     assert s.mean == 0.1
     assert s.std == 0.0
     assert s.se_mean == 0.0
-    assert s.se_p99 == 0.0
-    assert s.p50 == s.p99 == s.min == s.max == 0.1
+    assert all(v == 0.0 for v in s.se_percentiles.values())
+    assert s.p50 == s.p99 == s.p99_99 == s.min == s.max == 0.1
     assert (s.gumbel.location, s.gumbel.scale) == (0.1, 0.0)
     assert s.gumbel.return_levels == (0.1, 0.1, 0.1)
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from solver.study import streaming
-from solver.study.statistics import _maritz_jarrett_weights, summarize
-from solver.study.streaming import PERCENTILES, streamed_statistics
+from solver.study.statistics import PERCENTILES, _maritz_jarrett_weights, summarize
+from solver.study.streaming import streamed_statistics
 
 
 def blocks_of(x: np.ndarray, size: int):

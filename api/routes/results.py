@@ -25,11 +25,12 @@ from api.visibility import study_in_path_visible
 from archive.reduce import RESULTS_TABLE, stored_tables
 from archive.store import Archive
 from solver.ride.decimate import envelope, every_for
+from solver.study.statistics import SCALAR_STATISTICS
 
 # Every result of a study is the study's to show: 404 for a study the caller may not see (api.visibility).
 router = APIRouter(prefix="/studies/{study_id}", tags=["results"], dependencies=[Depends(study_in_path_visible)])
 
-STAT_COLUMNS = ("n", "n_excluded", "mean", "std", "min", "max", "p50", "p90", "p95", "p99", "se_mean", "se_p99")
+STAT_COLUMNS = SCALAR_STATISTICS  # every scalar a quantity has, in small and streamed studies alike
 CaseIndex = Annotated[int, Path(ge=0, le=10_000_000)]
 RealizationIndex = Annotated[int, Path(ge=0, le=10_000_000)]
 

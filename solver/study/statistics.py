@@ -5,7 +5,7 @@ quantity of an ensemble (a slipper's peak force, its acceleration components, st
 reports what an engineer needs to judge both the load and whether the ensemble is large enough:
 
 * n, mean, standard deviation (ddof = 1), min, max;
-* percentiles 50, 90, 95, 99 by numpy's default definition (``method="linear"``, Hyndman & Fan 1996
+* percentiles 50, 90, 95, 99, 99.9, 99.99 by numpy's default definition (``method="linear"``, Hyndman & Fan 1996
   type 7: the p-quantile of sorted x_(1) ≤ … ≤ x_(n) is x_(j) + g·(x_(j+1) − x_(j)) with
   h = (n − 1)·p + 1, j = ⌊h⌋, g = h − j);
 * the empirical exceedance curve: the sorted values x_(i) with P(X > x_(i)) = 1 − i/(n + 1)
@@ -14,7 +14,12 @@ reports what an engineer needs to judge both the load and whether the ensemble i
   = μ − β·ln(−ln(1 − 1/T)). Peak forces are maxima over a ride, which is why the type I law of maxima is
   the natural first model (an engineer compares its return levels with the empirical tail);
 * the standard error of the mean, s/√n;
-* the standard error of the 99th percentile by the Maritz–Jarrett estimator (below).
+* the standard error of every percentile by the Maritz–Jarrett estimator (below).
+
+A study's document has the same keys whatever its size: the streamed reduce of a large study
+(``solver.study.streaming``) returns this module's ``EnsembleStatistics`` too. A percentile beyond
+the ensemble's resolution (P99.99 of 1,000 rides) is still the type 7 value, the largest values
+interpolated, and its standard error says how little it is worth.
 
 **Why Maritz–Jarrett for the percentile's standard error.** The asymptotic formula
 √(p(1 − p)/n)/f(x_p) needs the density at the 99th percentile, which in a 1000-run ensemble rests on the
@@ -52,7 +57,18 @@ from functools import lru_cache
 import numpy as np
 from scipy import special
 
-PERCENTILES = (50, 90, 95, 99)
+PERCENTILES = (50.0, 90.0, 95.0, 99.0, 99.9, 99.99)
+
+
+def percentile_key(p: float) -> str:
+    """The document key of a percentile: p50, p99, p99_9, p99_99."""
+    return "p" + (str(int(p)) if float(p).is_integer() else repr(float(p)).replace(".", "_"))
+
+
+PERCENTILE_KEYS = tuple(percentile_key(p) for p in PERCENTILES)
+# The scalar statistics of a quantity, in the order tables and CSV columns give them.
+SCALAR_STATISTICS = ("n", "n_excluded", "mean", "std", "min", "max", *PERCENTILE_KEYS, "se_mean",
+                     *("se_" + k for k in PERCENTILE_KEYS))  # fmt: skip
 DEFAULT_RETURN_PERIODS = (10, 100, 1000)
 
 
@@ -81,7 +97,8 @@ class GumbelFit:
 
 @dataclass(frozen=True)
 class EnsembleStatistics:
-    """Distribution of one peak quantity over an ensemble of realizations (see the module docstring)."""
+    """Distribution of one peak quantity over an ensemble of realizations (see the module docstring).
+    ``p50`` … ``p99_99`` and ``se_p50`` … ``se_p99_99`` read ``percentiles`` and ``se_percentiles``."""
 
     n: int  # finite values used
     n_excluded: int  # NaN / ±inf values left out (diverged runs)
@@ -89,28 +106,35 @@ class EnsembleStatistics:
     std: float  # ddof = 1
     min: float
     max: float
-    p50: float
-    p90: float
-    p95: float
-    p99: float
+    percentiles: dict[float, float]  # {p: type 7 value}, p in PERCENTILES
+    se_percentiles: dict[float, float]  # {p: Maritz–Jarrett standard error}
     se_mean: float  # s/√n
-    se_p99: float  # Maritz–Jarrett
-    exceedance_values: np.ndarray = field(repr=False)  # x_(1) ≤ … ≤ x_(n)
+    exceedance_values: np.ndarray = field(repr=False)  # x_(1) ≤ … ≤ x_(n), or a thinned subset of them
     exceedance_probabilities: np.ndarray = field(repr=False)  # 1 − i/(n + 1), Weibull plotting position
     gumbel: GumbelFit = field(repr=False)
 
-    def percentile(self, p: int) -> float:
-        return {50: self.p50, 90: self.p90, 95: self.p95, 99: self.p99}[p]
+    def __getattr__(self, name: str):  # p50 … p99_99, se_p50 … se_p99_99
+        for p, key in zip(PERCENTILES, PERCENTILE_KEYS, strict=True):
+            if name == key:
+                return self.percentiles[p]
+            if name == "se_" + key:
+                return self.se_percentiles[p]
+        raise AttributeError(name)
+
+    def percentile(self, p: float) -> float:
+        return self.percentiles[float(p)]
 
     def as_dict(self) -> dict:
-        """Plain, JSON-safe values: floats and lists, with NaN written as None (JSON has no NaN)."""
+        """Plain, JSON-safe values: floats and lists, with NaN written as None (JSON has no NaN);
+        ``exceedance_thinned`` says whether the curve holds fewer points than n."""
         out: dict = {"n": self.n, "n_excluded": self.n_excluded}
-        for name in ("mean", "std", "min", "max", "p50", "p90", "p95", "p99", "se_mean", "se_p99"):
+        for name in SCALAR_STATISTICS[2:]:
             out[name] = _json_float(getattr(self, name))
         out["exceedance"] = {
             "values": [float(x) for x in self.exceedance_values],
-            "probabilities": [float(p) for p in self.exceedance_probabilities],
+            "probabilities": [float(q) for q in self.exceedance_probabilities],
         }
+        out["exceedance_thinned"] = bool(self.exceedance_values.size < self.n)
         out["gumbel"] = self.gumbel.as_dict()
         return out
 
@@ -172,20 +196,18 @@ def _sorted_rows(S: np.ndarray, periods: tuple[float, ...]) -> list[dict]:
     if n >= 2:
         std = S.std(axis=1, ddof=1)
         se_mean = std / math.sqrt(n)
-        weights = _maritz_jarrett_weights(n, 0.99)
-        # Row-wise sums rather than a matrix product: BLAS blocking would make a quantity's last bits
-        # depend on which other quantities it was summarized with.
-        centre = (S * weights).sum(axis=1)
-        se_p99 = np.sqrt(((S - centre[:, None]) ** 2 * weights).sum(axis=1))
+        se_pct = np.stack([_maritz_jarrett(S, n, p / 100.0) for p in PERCENTILES])
         location, scale = _gumbel_mle(S, mean, std)
     else:
-        std, se_mean, se_p99, location, scale = nan(), nan(), nan(), nan(), nan()
+        std, se_mean, location, scale = nan(), nan(), nan(), nan()
+        se_pct = np.full((len(PERCENTILES), r), np.nan)
     if n >= 2:
         # Constant rows: the spread is exactly zero and the mean exactly the value, whatever rounding
         # the sums above made of them.
         constant = S[:, 0] == S[:, -1]
-        for a in (std, se_mean, se_p99):
+        for a in (std, se_mean):
             a[constant] = 0.0
+        se_pct[:, constant] = 0.0
         for a in (mean, location):
             a[constant] = S[constant, 0]
 
@@ -205,12 +227,9 @@ def _sorted_rows(S: np.ndarray, periods: tuple[float, ...]) -> list[dict]:
                 std=float(std[k]),
                 min=float(lo[k]),
                 max=float(hi[k]),
-                p50=float(pct[0, k]),
-                p90=float(pct[1, k]),
-                p95=float(pct[2, k]),
-                p99=float(pct[3, k]),
+                percentiles={p: float(pct[i, k]) for i, p in enumerate(PERCENTILES)},
+                se_percentiles={p: float(se_pct[i, k]) for i, p in enumerate(PERCENTILES)},
                 se_mean=float(se_mean[k]),
-                se_p99=float(se_p99[k]),
                 exceedance_values=values,
                 exceedance_probabilities=probabilities,
                 gumbel=GumbelFit(
@@ -228,6 +247,15 @@ def _sorted_rows(S: np.ndarray, periods: tuple[float, ...]) -> list[dict]:
 def maritz_jarrett_rank(n: int, p: float) -> int:
     """m = ⌊pn + ½⌋ clipped to [1, n]: the order statistic X_(m) whose bootstrap spread is the SE."""
     return min(max(math.floor(p * n + 0.5), 1), n)
+
+
+def _maritz_jarrett(S: np.ndarray, n: int, p: float) -> np.ndarray:
+    """The Maritz–Jarrett standard error of the p-quantile of each sorted row of S (r, n)."""
+    weights = _maritz_jarrett_weights(n, p)
+    # Row-wise sums rather than a matrix product: BLAS blocking would make a quantity's last bits
+    # depend on which other quantities it was summarized with.
+    centre = (S * weights).sum(axis=1)
+    return np.sqrt(((S - centre[:, None]) ** 2 * weights).sum(axis=1))
 
 
 def _maritz_jarrett_weights(n: int, p: float) -> np.ndarray:

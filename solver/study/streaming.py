@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -41,13 +40,13 @@ from scipy import special
 
 from solver.study.statistics import (
     DEFAULT_RETURN_PERIODS,
+    PERCENTILES,
+    EnsembleStatistics,
     GumbelFit,
-    _json_float,
     _reduced_variate,
     maritz_jarrett_rank,
 )
 
-PERCENTILES = (50.0, 90.0, 95.0, 99.0, 99.9, 99.99)
 BINS = 1 << 16  # key intervals per selection pass
 CAP = 1 << 16  # values a needed bin may hold beyond the needed ones before it is split again
 MJ_TAIL = 1e-40  # Beta mass left outside a Maritz–Jarrett window: SE moves by ≤ √MJ_TAIL·(max − min)
@@ -58,64 +57,9 @@ Source = Callable[[], Iterable[np.ndarray]]
 _SIGN = np.uint64(1 << 63)
 
 
-def percentile_key(p: float) -> str:
-    """The document key of a percentile: p50, p99, p99_9, p99_99."""
-    return "p" + (str(int(p)) if float(p).is_integer() else repr(float(p)).replace(".", "_"))
-
-
-@dataclass(frozen=True)
-class StreamedStatistics:
-    """One quantity's statistics from a streamed source: those of ``EnsembleStatistics`` (same names,
-    same definitions) plus P99.9, P99.99 and every percentile's Maritz–Jarrett standard error; the
-    exceedance curve is thinned (module docstring, item 5)."""
-
-    n: int
-    n_excluded: int
-    mean: float
-    std: float
-    min: float
-    max: float
-    percentiles: dict[float, float]
-    se_percentiles: dict[float, float]  # Maritz–Jarrett
-    se_mean: float
-    exceedance_values: np.ndarray = field(repr=False)
-    exceedance_probabilities: np.ndarray = field(repr=False)
-    gumbel: GumbelFit = field(repr=False)
-
-    def __getattr__(self, name: str):  # p50 … p99_99, se_p50 … se_p99_99
-        for p in PERCENTILES:
-            if name == percentile_key(p):
-                return self.percentiles[p]
-            if name == "se_" + percentile_key(p):
-                return self.se_percentiles[p]
-        raise AttributeError(name)
-
-    def percentile(self, p: float) -> float:
-        return self.percentiles[float(p)]
-
-    def as_dict(self) -> dict:
-        """``EnsembleStatistics.as_dict``'s keys (p50 … p99, se_p99, exceedance, gumbel) and the extra
-        percentiles and standard errors (p99_9, p99_99, se_p50 … se_p99_99)."""
-        out: dict = {"n": self.n, "n_excluded": self.n_excluded}
-        for name in ("mean", "std", "min", "max"):
-            out[name] = _json_float(getattr(self, name))
-        for p in PERCENTILES:
-            out[percentile_key(p)] = _json_float(self.percentiles[p])
-        out["se_mean"] = _json_float(self.se_mean)
-        for p in PERCENTILES:
-            out["se_" + percentile_key(p)] = _json_float(self.se_percentiles[p])
-        out["exceedance"] = {
-            "values": [float(x) for x in self.exceedance_values],
-            "probabilities": [float(q) for q in self.exceedance_probabilities],
-        }
-        out["exceedance_thinned"] = bool(self.exceedance_values.size < self.n)
-        out["gumbel"] = self.gumbel.as_dict()
-        return out
-
-
 def streamed_statistics(
     source: Source, *, return_periods: Sequence[float] = DEFAULT_RETURN_PERIODS
-) -> StreamedStatistics:
+) -> EnsembleStatistics:
     """Exact statistics of the finite values that ``source()`` yields (module docstring)."""
     periods = tuple(float(t) for t in return_periods)
     if any(not t > 1.0 for t in periods):
@@ -125,7 +69,7 @@ def streamed_statistics(
     if n == 0:
         pct = {p: nan for p in PERCENTILES}
         empty = np.empty(0)
-        return StreamedStatistics(0, excluded, nan, nan, nan, nan, pct, dict(pct), nan, empty, empty,
+        return EnsembleStatistics(0, excluded, nan, nan, nan, nan, pct, dict(pct), nan, empty, empty,
                                   GumbelFit(nan, nan, periods, tuple(nan for _ in periods)))  # fmt: skip
     mean = total / n
     constant = n >= 2 and lo == hi
@@ -144,7 +88,7 @@ def streamed_statistics(
     else:
         location, scale = nan, nan
     levels = tuple(location + scale * _reduced_variate(t) for t in periods)
-    return StreamedStatistics(
+    return EnsembleStatistics(
         n=n, n_excluded=excluded, mean=mean, std=std, min=lo, max=hi, percentiles=pct, se_percentiles=se,
         se_mean=(0.0 if constant else std / math.sqrt(n)) if n >= 2 else nan,
         exceedance_values=values, exceedance_probabilities=probabilities,

@@ -46,7 +46,7 @@ class CaseSummary(Mapping):
     diverged: int
     names: tuple[str, ...]  # the chunk arrays' names (ensemble.ARRAYS)
     load: Callable[[str], np.ndarray] = field(repr=False)
-    statistics: dict = field(default_factory=dict, repr=False)  # {quantity: StreamedStatistics}
+    statistics: dict = field(default_factory=dict, repr=False)  # {quantity: EnsembleStatistics}
     _last: tuple = field(default=(), repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
