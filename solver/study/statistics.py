@@ -296,21 +296,26 @@ def _gumbel_mle(S: np.ndarray, mean: np.ndarray, std: np.ndarray) -> tuple[np.nd
         sw = w.sum(axis=1)
         wmean = (w * Z).sum(axis=1) / sw
         wvar = (w * (Z - wmean[:, None]) ** 2).sum(axis=1) / sw
-        g = beta + wmean  # z̄ = 0
-        lo = np.where(g < 0, beta, lo)
-        hi = np.where(g > 0, beta, hi)
-        step = g / (1.0 + wvar / beta**2)
-        proposal = beta - step
-        outside = (proposal <= lo) | (proposal >= hi)
-        proposal = np.where(outside, 0.5 * (lo + hi), proposal)
-        converged = np.abs(proposal - beta) <= 1e-13 * beta
-        beta = proposal
+        beta, lo, hi, converged = gumbel_newton_step(beta, lo, hi, wmean, wvar)
         if converged.all():
             break
     mu = zmin - beta * np.log(np.exp(-D / beta[:, None]).mean(axis=1))
     location[spread] = mean[spread] + std[spread] * mu
     scale[spread] = std[spread] * beta
     return location, scale
+
+
+def gumbel_newton_step(beta, lo, hi, wmean, wvar):
+    """One safeguarded Newton step on g(β) = β + Σ w z / Σ w of standardized z (z̄ = 0), for arrays of
+    rows or one scalar quantity (``streaming``): the new β, the bracket (lo, hi) it narrowed, and
+    whether β moved by at most 10⁻¹³ of itself. ``wvar`` is the weighted variance, so g' = 1 + wvar/β²;
+    a step that leaves the bracket is replaced by bisection."""
+    g = beta + wmean
+    lo = np.where(g < 0, beta, lo)
+    hi = np.where(g > 0, beta, hi)
+    proposal = beta - g / (1.0 + wvar / beta**2)
+    proposal = np.where((proposal <= lo) | (proposal >= hi), 0.5 * (lo + hi), proposal)
+    return proposal, lo, hi, np.abs(proposal - beta) <= 1e-13 * beta
 
 
 def _reduced_variate(period: float) -> float:

@@ -44,6 +44,7 @@ from solver.study.statistics import (
     EnsembleStatistics,
     GumbelFit,
     _reduced_variate,
+    gumbel_newton_step,
     maritz_jarrett_rank,
 )
 
@@ -240,15 +241,9 @@ def _gumbel_mle(source: Source, n: int, lo: float, mean: float, std: float) -> t
         sw, swz, swzz = _weighted_sums(source, mean, std, zmin, beta)
         wmean = swz / sw
         wvar = max(swzz / sw - wmean**2, 0.0)
-        g = beta + wmean  # z̄ = 0
-        a = beta if g < 0 else a
-        b = beta if g > 0 else b
-        proposal = beta - g / (1.0 + wvar / beta**2)
-        if proposal <= a or proposal >= b:
-            proposal = 0.5 * (a + b)
-        converged = abs(proposal - beta) <= 1e-13 * beta
-        beta = proposal
-        if converged:
+        step = gumbel_newton_step(beta, a, b, wmean, wvar)
+        beta, a, b = float(step[0]), float(step[1]), float(step[2])
+        if step[3]:
             break
     sw, _, _ = _weighted_sums(source, mean, std, zmin, beta)
     mu = zmin - beta * math.log(sw / n)
