@@ -123,14 +123,15 @@ def _requeue_dead_local_runs(archive, study_id: int) -> int:
     for run in running:
         name, _, pid = (run.worker or "").rpartition(":")
         pid = pid.partition(".")[0]  # host:pid.thread
-        if name == host and pid.isdigit() and not _alive(int(pid)):
+        if name == host and pid.isdigit() and not pid_alive(int(pid)):
             dead.append(run)
     if dead and len(dead) == len(running):
         return len(archive.reap_stale(0.0, max_attempts=5).requeued)
     return 0
 
 
-def _alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """Whether a process of this pid exists (one of another user counts)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

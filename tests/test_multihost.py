@@ -54,6 +54,8 @@ from archive_backends import POSTGRES_URL, _admin, postgres_unavailable
 from service_support import Processes, free_port, redis_or_skip, service_env, wait_for
 from study_support import small_study
 
+from cli.study import pid_alive
+
 pytestmark = pytest.mark.integration
 
 PREFIX = "sledyne-mh-"  # namespace names: PREFIX + "<pid>-<host>"
@@ -87,21 +89,11 @@ def namespaces_unavailable() -> str | None:
     return None
 
 
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def remove_leftovers() -> None:
     """Namespaces of earlier runs whose test process is gone (a SIGKILLed pytest skips its cleanup)."""
     listing = _ip("netns", "list", check=False).stdout
     for name in re.findall(rf"^({re.escape(PREFIX)}(\d+)-\S+)", listing, re.MULTILINE):
-        if not _process_alive(int(name[1])):
+        if not pid_alive(int(name[1])):
             _ip("netns", "del", name[0], check=False)
 
 
