@@ -243,7 +243,6 @@ def _sorted_rows(S: np.ndarray, periods: tuple[float, ...]) -> list[dict]:
     return rows
 
 
-@lru_cache(maxsize=64)
 def maritz_jarrett_rank(n: int, p: float) -> int:
     """m = ⌊pn + ½⌋ clipped to [1, n]: the order statistic X_(m) whose bootstrap spread is the SE."""
     return min(max(math.floor(p * n + 0.5), 1), n)
@@ -258,6 +257,7 @@ def _maritz_jarrett(S: np.ndarray, n: int, p: float) -> np.ndarray:
     return np.sqrt(((S - centre[:, None]) ** 2 * weights).sum(axis=1))
 
 
+@lru_cache(maxsize=64)  # the same n and p for every quantity of a case, and for every case
 def _maritz_jarrett_weights(n: int, p: float) -> np.ndarray:
     """W_i = P(X*_(m) = x_(i)) for a bootstrap resample: Beta(m, n − m + 1) CDF differences at i/n."""
     m = maritz_jarrett_rank(n, p)

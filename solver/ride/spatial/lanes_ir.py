@@ -32,7 +32,7 @@ from numba.extending import intrinsic
 ARRAYS = ("y", "f", "rails", "ws")
 
 
-def _host_width() -> int:
+def _lane_width() -> int:
     """8 doubles a vector, whatever the host: one AVX-512 register, or two AVX2 registers whose
     independent halves keep both multiply-add pipes busy where one 4-lane chain waits on its own
     latency (the bench sled on a 2-core Zen 3: 532-578 rides/s at 8 against 292-398 at 4; 16 spills
@@ -45,7 +45,7 @@ def _host_width() -> int:
     return 8
 
 
-WIDTH = _host_width()
+WIDTH = _lane_width()
 DOUBLE = ir.DoubleType()
 I64 = ir.IntType(64)
 
