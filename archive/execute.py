@@ -30,6 +30,7 @@ from archive.fairness import Turns
 from archive.inputs import run_inputs
 from archive.materialize import ride_document
 from archive.store import Archive, NotFoundError
+from solver.rail.profile import HeightsBuffer
 from solver.study.ensemble import run_chunk
 from solver.study.spec import Chunk
 
@@ -69,9 +70,16 @@ class Heartbeat:
 
 
 def execute(
-    archive: Archive, run_id: int, worker: str, *, threads: int | None = None, heartbeat_s: float = 5.0
+    archive: Archive,
+    run_id: int,
+    worker: str,
+    *,
+    threads: int | None = None,
+    heartbeat_s: float = 5.0,
+    heights_buffer: HeightsBuffer | None = None,
 ) -> bool:
-    """Run a claimed run to completion (or failure). True if it succeeded."""
+    """Run a claimed run to completion (or failure). True if it succeeded. ``heights_buffer``: the
+    memory its rails are built in, the same for every run one worker loop executes."""
     try:
         run = archive.get_run(run_id)
     except NotFoundError:  # deleted with its canceled study since it was claimed
@@ -80,7 +88,8 @@ def execute(
         inputs = run_inputs(run.inputs)
         chunk = Chunk(**inputs["chunk"])
         with Heartbeat(archive, run_id, worker, heartbeat_s) as beat:
-            result = run_chunk(ride_document(archive, inputs["ride"]), chunk, int(run.seed_entropy), threads=threads)
+            result = run_chunk(ride_document(archive, inputs["ride"]), chunk, int(run.seed_entropy), threads=threads,
+                               heights_buffer=heights_buffer)  # fmt: skip
         if not beat.alive or not archive.heartbeat(run_id, worker):
             return False  # canceled (or taken over) while we computed: our result is not wanted
         archive.complete_run(
@@ -141,8 +150,9 @@ def work_fairly(
 def _claim_and_execute(archive, claim, worker, threads, heartbeat_s, until) -> Iterator[tuple[int, bool]]:
     """(run id, succeeded) of each run ``claim()`` hands out, executed, until it hands out None or
     the deadline has passed."""
+    heights = HeightsBuffer()  # one run at a time here, so each builds its rails where the last did
     while until is None or time.monotonic() < until:
         run = claim()
         if run is None:
             return
-        yield run.id, execute(archive, run.id, worker, threads=threads, heartbeat_s=heartbeat_s)
+        yield run.id, execute(archive, run.id, worker, threads=threads, heartbeat_s=heartbeat_s, heights_buffer=heights)

@@ -20,6 +20,7 @@ file named ``delete`` is given as ``./delete``.)
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import time
@@ -208,7 +209,12 @@ def _start_warm_up(spec, base_dir: Path):
     """Ride two realizations of the study's first case in a thread while the study is submitted:
     the model is read and its modes solved (``solver.fe.model_cache``, shared with the workers, who
     read the archive's copy of the same bytes), numba starts and the kernels load from its cache.
-    Workers that start before it is done wait for the same model instead of reading it again."""
+    Workers that start before it is done wait for the same model instead of reading it again.
+
+    The garbage collector is off from here until the warm-up is done, and then what exists is frozen:
+    the modules, numba's registries, the model and its modes live as long as the process, and a full
+    collection walking them took 0.1-0.15 s holding the GIL, which stopped every worker thread
+    (docs/scale.md, "Where a study's time goes")."""
     import threading
 
     def warm() -> None:
@@ -221,7 +227,11 @@ def _start_warm_up(spec, base_dir: Path):
             run_chunk(case.document, Chunk(case.index, 0, count, 0), 0, base_dir=base_dir, threads=1)
         except Exception:  # the workers meet the same error on the real chunk, and report it there
             return
+        finally:
+            gc.freeze()
+            gc.enable()
 
+    gc.disable()
     thread = threading.Thread(target=warm, name="warm-up", daemon=True)
     thread.start()
     return thread

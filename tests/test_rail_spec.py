@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from solver.rail.profile import SeedRecord
+from solver.rail.profile import HeightsBuffer, SeedRecord
 from solver.rail.spec import (
     KINDS,
     MonteCarloProfileSpec,
@@ -91,6 +91,36 @@ def test_every_random_kind_rebuilds_realization_i_alone(spec):
     # Nested: children of a child seed are children of that record.
     sub = build_profile(spec, **RUN, seed=SeedRecord(5, (2,)), n_realizations=2)
     assert sub.seeds == (SeedRecord(5, (2, 0)), SeedRecord(5, (2, 1)))
+
+
+def test_a_lent_buffer_holds_the_same_heights_profile_after_profile():
+    """A worker builds chunk after chunk in one HeightsBuffer: each profile is bit for bit the one
+    built in a fresh array, whatever the kind, track count or size of the profile before it."""
+    kinds = [
+        MonteCarloProfileSpec(vmax=0.1, seed=5),  # four tracks
+        SledyneProfileSpec(vmax=0.1, seed=5),  # two: a smaller shape in the same memory
+        PsdProfileSpec(fra_class=3, seed=5),
+        PsdProfileSpec(fra_class=3, seed=5, alignment={"fra_class": 3}),  # vertical and alignment tracks
+        MonteCarloProfileSpec(vmax=0.1, seed=6, correlation="rail"),
+    ]
+    buffer = HeightsBuffer()
+    for spec in kinds:
+        for n, first in ((5, 0), (3, 7)):
+            fresh = build_profile(spec, **RUN, n_realizations=n, first_realization=first)
+            lent = build_profile(spec, **RUN, n_realizations=n, first_realization=first, buffer=buffer)
+            assert lent.tracks == fresh.tracks and lent.seeds == fresh.seeds
+            assert np.array_equal(lent.heights, fresh.heights), (spec.kind, n)
+            assert lent.heights.flags.c_contiguous
+            assert np.shares_memory(lent.heights, buffer.take(lent.heights.shape))  # built in the buffer
+
+
+def test_heights_buffer_grows_only_when_it_must():
+    buffer = HeightsBuffer()
+    big = buffer.take((3, 4, 10))
+    small = buffer.take((2, 2, 5))
+    assert small.shape == (2, 2, 5) and np.shares_memory(big, small)
+    bigger = buffer.take((3, 4, 11))
+    assert bigger.shape == (3, 4, 11) and not np.shares_memory(big, bigger)
 
 
 def test_profile_covers_the_forward_slippers():

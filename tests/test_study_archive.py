@@ -167,3 +167,25 @@ def test_cli_worker_threads_ride_what_one_thread_rides_each_chunk_once(tmp_path)
     with Archive.open(ArchiveSettings(data_dir=out)) as a:
         runs = [m.run for m in a.study_runs(a.list_studies().items[-1].id)]
     assert runs and all(r.status == RunStatus.FAILED and "grid 99999" in r.error["message"] for r in runs)
+
+
+@pytest.mark.parametrize("grid", [61, 99999], ids=["rides", "fails"])
+def test_the_cli_warm_up_turns_collection_back_on_and_freezes_what_it_loaded(tmp_path, grid):
+    """``sledyne study``'s warm-up turns the garbage collector off while it loads what lives as long
+    as the process, then freezes that and turns collection on again, whether its ride succeeds or the
+    spec cannot ride (the workers report that error on the real chunk)."""
+    import gc
+
+    from cli.study import _start_warm_up
+
+    doc = small_study(realizations=2)
+    doc["base"]["slippers"]["grids"]["F1"] = grid
+    frozen = gc.get_freeze_count()
+    thread = _start_warm_up(StudySpec.model_validate(doc), tmp_path)
+    try:
+        assert not gc.isenabled() or not thread.is_alive()
+    finally:
+        thread.join()
+    assert gc.isenabled()
+    assert gc.get_freeze_count() > frozen
+    gc.unfreeze()  # this test process is not a study's: leave its collector as it was

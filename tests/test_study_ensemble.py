@@ -6,6 +6,7 @@ from study_support import small_study
 
 from solver.fe.modal_model import slipper_constraints
 from solver.fe.static import solve_static
+from solver.rail.profile import HeightsBuffer
 from solver.ride.spec import RideSpec, prepare
 from solver.study.ensemble import run_chunk
 from solver.study.spec import Chunk, StudySpec, plan
@@ -39,6 +40,19 @@ def test_any_realization_rerun_alone_gives_the_same_numbers(study_plan):
     for name in ("peak_force", "peak_time", "peak_accelerations", "strain_energy", "max_node_acceleration"):
         np.testing.assert_array_equal(alone.arrays[name][0], together.arrays[name][2], err_msg=name)
     assert alone.seeds[0] == together.seeds[2] == {"entropy": 7, "spawn_key": [2]}
+
+
+def test_chunks_ridden_in_one_lent_buffer_give_the_numbers_of_fresh_ones(study_plan):
+    """A worker lends one HeightsBuffer to chunk after chunk (archive.execute): every array of every
+    chunk is bit for bit what the chunk gives alone."""
+    buffer = HeightsBuffer()
+    for chunk in study_plan.chunks:
+        case = study_plan.cases[chunk.case]
+        lent = run_chunk(case.document, chunk, study_plan.entropy, heights_buffer=buffer)
+        fresh = run_chunk(case.document, chunk, study_plan.entropy)
+        assert lent.arrays.keys() == fresh.arrays.keys()
+        for name, a in fresh.arrays.items():
+            np.testing.assert_array_equal(lent.arrays[name], a, err_msg=f"{chunk}: {name}")
 
 
 def test_common_seeds_ride_every_case_on_the_same_rails_and_independent_ones_do_not():

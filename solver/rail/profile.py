@@ -18,6 +18,7 @@ and a Monte Carlo batch go through the same code; a single profile has one reali
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,30 @@ class SeedRecord:
 
     def as_dict(self) -> dict:
         return {"entropy": self.entropy, "spawn_key": list(self.spawn_key)}
+
+
+class HeightsBuffer:
+    """Storage lent to one profile after another: a worker riding chunk after chunk builds each
+    chunk's heights in the same memory instead of a fresh (realizations, tracks, stations) array
+    (40 MB for 256 thesis rides on four tracks), whose pages the kernel must find and zero again
+    for every chunk; measured, that was most of a chunk's rail time (docs/scale.md).
+
+    The lender's promise: a profile built in it is done with before the next one is built."""
+
+    def __init__(self) -> None:
+        self._flat = np.empty(0)
+
+    def take(self, shape: tuple[int, ...]) -> np.ndarray:
+        """An uninitialized float array of ``shape`` in this buffer (which grows when it must)."""
+        n = math.prod(shape)
+        if self._flat.size < n:
+            self._flat = np.empty(n)
+        return self._flat[:n].reshape(shape)
+
+
+def heights_array(shape: tuple[int, ...], buffer: HeightsBuffer | None) -> np.ndarray:
+    """Where a profile's heights are built: in ``buffer`` if one is lent, else a new array."""
+    return buffer.take(shape) if buffer is not None else np.empty(shape)
 
 
 @dataclass(frozen=True)

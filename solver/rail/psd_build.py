@@ -15,7 +15,7 @@ import numpy as np
 
 from solver.rail import psd as psd_mod
 from solver.rail.grid import RunGrid
-from solver.rail.profile import DUAL_RAILS, MONORAIL, alignment_track
+from solver.rail.profile import DUAL_RAILS, MONORAIL, HeightsBuffer, alignment_track, heights_array
 from solver.rail.streams import ALIGNMENT_STREAM, ALIGNMENT_SUFFIX, seed_states
 from solver.units import UnitSystem
 
@@ -25,21 +25,23 @@ def rail_names(rails: str) -> tuple[str, ...]:
     return (MONORAIL,) if rails == "monorail" else DUAL_RAILS
 
 
-def psd_profile(spec, u: UnitSystem, grid: RunGrid, states: np.ndarray, seeds) -> tuple[np.ndarray, tuple, list]:
+def psd_profile(
+    spec, u: UnitSystem, grid: RunGrid, states: np.ndarray, seeds, buffer: HeightsBuffer | None = None
+) -> tuple[np.ndarray, tuple, list]:
     """(heights (realizations, tracks, stations), track names, notes) of a PSD spec.
 
     ``states``: the realizations' PCG64 states; ``seeds``: their seed records (the alignment
-    streams are derived from them)."""
+    streams are derived from them); ``buffer``: where to build the heights (else a new array)."""
     n = grid.n_stations
     notes = []
     rails = rail_names(spec.rails)
     p = psd_plan(spec, u, grid)
     tracks = rails
     if spec.alignment is None:
-        heights = psd_heights_for(spec, p, states)
+        heights = psd_heights_for(spec, p, states, out=heights_array((states.shape[0], len(rails), n), buffer))
     else:
         tracks = (*rails, *(alignment_track(r) for r in rails))
-        heights = np.empty((states.shape[0], len(tracks), n))
+        heights = heights_array((states.shape[0], len(tracks), n), buffer)
         psd_heights_for(spec, p, states, out=heights[:, : len(rails)])
     notes.extend(p.notes)
     notes.append(

@@ -38,7 +38,7 @@ from solver.rail import psd_build
 from solver.rail.grid import RunGrid, station_grid, thesis_grid
 from solver.rail.montecarlo import TRACKS as MC_TRACKS
 from solver.rail.montecarlo import montecarlo_heights
-from solver.rail.profile import MONORAIL, RailProfile, SeedRecord
+from solver.rail.profile import MONORAIL, HeightsBuffer, RailProfile, SeedRecord, heights_array
 from solver.rail.psd_build import alignment_band as alignment_band
 from solver.rail.psd_build import alignment_plan as alignment_plan
 from solver.rail.psd_build import psd_band as psd_band
@@ -477,6 +477,7 @@ def build_profile(
     first_realization: int | None = None,
     stations: int | None = None,
     travel: float | None = None,
+    buffer: HeightsBuffer | None = None,
 ) -> RailProfile:
     """Build the rail profile(s) a spec describes, for a run or a station count.
 
@@ -486,7 +487,8 @@ def build_profile(
     the forward slippers would run past its end. ``n_realizations`` > 1 (or any
     ``first_realization``) builds an ensemble of spawned children, realizations
     ``first_realization … + n − 1``. ``seed`` overrides the spec's seed; a :class:`SeedRecord`
-    (e.g. ``profile.seeds[i]``) rebuilds exactly that stream.
+    (e.g. ``profile.seeds[i]``) rebuilds exactly that stream. ``buffer``: where to build the random
+    kinds' heights (a worker's, lent chunk after chunk), else a new array.
     """
     spec = parse_profile_spec(spec)
     u = unit_system(units) if isinstance(units, str) else units
@@ -521,7 +523,8 @@ def build_profile(
     if spec.kind == "sledyne":
         mset = measurement_set(spec)
         rails = rail_names(spec.rails)
-        heights, _ = sledyne_heights(mset, spec.vmax, n, states, n_rails=len(rails))
+        out = heights_array((states.shape[0], len(rails), n), buffer)
+        heights, _ = sledyne_heights(mset, spec.vmax, n, states, n_rails=len(rails), out=out)
         notes.extend(mset.notes)
         order = "right rail then left" if spec.rails == "dual" else "one rail (a monorail)"
         notes.append(
@@ -533,7 +536,8 @@ def build_profile(
     if spec.kind == "montecarlo":
         hist = spec.histogram.to_histogram() if spec.histogram is not None else table1()
         tracks = spec.tracks
-        heights = montecarlo_heights(hist, spec.vmax, len(tracks), n, states)
+        out = heights_array((states.shape[0], len(tracks), n), buffer)
+        heights = montecarlo_heights(hist, spec.vmax, len(tracks), n, states, out=out)
         src = "Table 1 (thesis)" if spec.histogram is None else "a user histogram"
         per = spec.correlation if spec.rails == "dual" else "rail (a monorail)"
         notes.append(f"Monte Carlo profile: inverse transform of {src}, P_j = FREQ_j/{hist.total} exactly, per {per}")
@@ -541,6 +545,6 @@ def build_profile(
         return RailProfile("montecarlo", grid.spacing, heights, tracks, seeds, tuple(notes))
 
     # psd
-    heights, tracks, psd_notes = psd_build.psd_profile(spec, u, grid, states, seeds)
+    heights, tracks, psd_notes = psd_build.psd_profile(spec, u, grid, states, seeds, buffer)
     notes.extend(psd_notes)
     return RailProfile("psd", grid.spacing, heights, tracks, seeds, tuple(notes))

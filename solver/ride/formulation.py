@@ -15,14 +15,17 @@ def is_spatial(prepared) -> bool:
     return prepared.spec.resolved_formulation == "complete"
 
 
-def prepare_ride(spec: RideSpec | dict, base_dir: str | Path = ".", *, first_realization: int | None = None):
-    """The prepared ride of the spec's formulation (errors name the field)."""
+def prepare_ride(
+    spec: RideSpec | dict, base_dir: str | Path = ".", *, first_realization: int | None = None, heights_buffer=None
+):
+    """The prepared ride of the spec's formulation (errors name the field); ``heights_buffer``: a
+    ``solver.rail.profile.HeightsBuffer`` to build the rails in, lent by a worker riding chunk after chunk."""
     spec = spec if isinstance(spec, RideSpec) else RideSpec.model_validate(spec)
     if spec.resolved_formulation == "complete":
         from solver.ride.spatial.prepare import prepare_spatial
 
-        return prepare_spatial(spec, base_dir, first_realization=first_realization)
-    return prepare(spec, base_dir, first_realization=first_realization)
+        return prepare_spatial(spec, base_dir, first_realization=first_realization, heights_buffer=heights_buffer)
+    return prepare(spec, base_dir, first_realization=first_realization, heights_buffer=heights_buffer)
 
 
 def run(spec: RideSpec | dict, base_dir: str | Path = ".", *, history: bool = True, threads: int | None = None):

@@ -441,8 +441,9 @@ def spec_velocity(spec: RideSpec) -> Velocity:
     return Velocity.constant(spec.velocity, spec.start_position)
 
 
-def spec_profile(spec: RideSpec, velocity: Velocity, units, ahead: float, first_realization: int | None):
-    """The rail profile the run needs (eqs. 42-43), ``ahead`` = ℓ the forward slippers' lead."""
+def spec_profile(spec: RideSpec, velocity: Velocity, units, ahead: float, first_realization: int | None, buffer=None):
+    """The rail profile the run needs (eqs. 42-43), ``ahead`` = ℓ the forward slippers' lead;
+    ``buffer``: a ``HeightsBuffer`` to build its heights in (else a new array)."""
     from solver.rail.spec import build_profile
 
     travel = float(velocity.position(spec.duration) - velocity.position(0.0)) + spec.start_position
@@ -450,19 +451,22 @@ def spec_profile(spec: RideSpec, velocity: Velocity, units, ahead: float, first_
         if isinstance(spec.velocity, VelocityTableSpec) or spec.start_position:
             return build_profile(spec.profile, units=units, slipper_offset_forward=ahead, travel=travel,
                                  n_realizations=spec.realizations, seed=spec.seed,
-                                 first_realization=first_realization)  # fmt: skip
+                                 first_realization=first_realization, buffer=buffer)  # fmt: skip
         return build_profile(spec.profile, velocity=spec.velocity, duration=spec.duration, units=units,
                              slipper_offset_forward=ahead, n_realizations=spec.realizations, seed=spec.seed,
-                             first_realization=first_realization)  # fmt: skip
+                             first_realization=first_realization, buffer=buffer)  # fmt: skip
     except ValueError as exc:
         raise RideInputError("profile", str(exc)) from None
 
 
-def prepare(spec: RideSpec | dict, base_dir: str | Path = ".", *, first_realization: int | None = None) -> PreparedRide:
+def prepare(
+    spec: RideSpec | dict, base_dir: str | Path = ".", *, first_realization: int | None = None, heights_buffer=None
+) -> PreparedRide:
     """Everything ``simulate`` needs, validated (errors name the field).
 
     ``first_realization``: the profile's realizations are first … first + n − 1 of the seed's
-    spawned children, so a study can ride one chunk of an ensemble at a time."""
+    spawned children, so a study can ride one chunk of an ensemble at a time; ``heights_buffer``:
+    a ``solver.rail.profile.HeightsBuffer`` the profile's heights are built in (a worker's)."""
     from solver.units import unit_system
 
     spec = spec if isinstance(spec, RideSpec) else RideSpec.model_validate(spec)
@@ -491,7 +495,7 @@ def prepare(spec: RideSpec | dict, base_dir: str | Path = ".", *, first_realizat
     )
     velocity = spec_velocity(spec)
     ahead = max(s.offset for s in system.slippers)
-    profile = spec_profile(spec, velocity, unit_system(modal.units), ahead, first_realization)
+    profile = spec_profile(spec, velocity, unit_system(modal.units), ahead, first_realization, heights_buffer)
     notes = list(profile.notes)
     levers = [s.lever for s in system.slippers]
     zb, zp = realized_damping_ratios(mass=mass, inertia=inertia, levers=levers,

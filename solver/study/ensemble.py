@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.rail.profile import SeedRecord
+from solver.rail.profile import HeightsBuffer, SeedRecord
 from solver.ride.spec import RideSpec
 from solver.study.spec import Chunk
 
@@ -188,8 +188,11 @@ def run_chunk(
     *,
     base_dir: str | Path = ".",
     threads: int | None = None,
+    heights_buffer: HeightsBuffer | None = None,
 ) -> ChunkResult:
-    """Ride realizations ``chunk.realizations`` of the case, seeds spawned from ``entropy``."""
+    """Ride realizations ``chunk.realizations`` of the case, seeds spawned from ``entropy``;
+    ``heights_buffer``: where its rails are built, lent by a worker for chunk after chunk (the
+    result holds nothing of the rails, so the next chunk may reuse it at once)."""
     from solver.ride.formulation import is_spatial, prepare_ride
     from solver.ride.results import dof_names
 
@@ -197,7 +200,7 @@ def run_chunk(
     doc = dict(case_document, realizations=chunk.count, seed=int(entropy))
     spec = RideSpec.model_validate(doc)
     first = chunk.spawn_offset + chunk.first_realization
-    prep = prepare_ride(spec, base_dir, first_realization=first)
+    prep = prepare_ride(spec, base_dir, first_realization=first, heights_buffer=heights_buffer)
     spatial = is_spatial(prep)
     arrays, ens = (_spatial_arrays if spatial else _planar_arrays)(prep, threads)
     arrays |= {

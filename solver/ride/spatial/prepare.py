@@ -62,12 +62,16 @@ class PreparedSpatialRide:
         )
 
 
-def prepare_spatial(spec: RideSpec, base_dir: str | Path = ".", *, first_realization: int | None = None):
-    """Everything the 3-D ``simulate`` needs, validated; errors name the spec field."""
+def prepare_spatial(
+    spec: RideSpec, base_dir: str | Path = ".", *, first_realization: int | None = None, heights_buffer=None
+):
+    """Everything the 3-D ``simulate`` needs, validated; errors name the spec field (``heights_buffer``:
+    as ``solver.ride.spec.prepare``'s)."""
     system, model, notes = spatial_sled(spec, base_dir)
     velocity = spec_velocity(spec)
     stations = [c.station for c in system.contacts]
-    profile = spec_profile(spec, velocity, unit_system(system.units), max(stations) - min(stations), first_realization)
+    ahead = max(stations) - min(stations)
+    profile = spec_profile(spec, velocity, unit_system(system.units), ahead, first_realization, heights_buffer)
     _check_profile_rails(system, profile)
     notes = notes + list(profile.notes) + ([AERO_NOTE] if spec.aero is not None else [])
     return PreparedSpatialRide(spec, system, profile, velocity, model, dict(spec.slippers.grids), notes)
