@@ -33,6 +33,7 @@ Recovery (``recover``, run every ``recovery_interval_s`` by one worker of the cl
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import threading
@@ -59,6 +60,7 @@ from archive.records import StudyRecord
 from archive.reduce import reduce
 from archive.settings import QueueSettings
 from archive.store import Archive, NotFoundError
+from solver.study.ensemble import preload
 from worker.celery_app import app
 
 log = logging.getLogger(__name__)
@@ -235,6 +237,15 @@ def _study_recovery(celery, archive: Archive) -> Recovery | None:
 
 
 _LOOP: RecoveryLoop | None = None
+
+
+@signals.worker_init.connect
+def _preload_before_forking(**_):
+    """In the worker's main process, before it forks its pool: what every chunk loads (``preload``),
+    then ``gc.freeze``, so the pool processes start with it and none of their collections walks it
+    (a full collection over numba's registries took 0.1-0.15 s: docs/scale.md)."""
+    preload()
+    gc.freeze()
 
 
 @signals.worker_ready.connect

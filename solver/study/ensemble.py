@@ -181,6 +181,21 @@ def _spatial_arrays(prep, threads) -> tuple[dict, object]:
     }, ens
 
 
+def preload() -> None:
+    """Load now what every chunk loads on its first ride, whatever its model: the modules
+    ``run_chunk`` imports when called, and numba's typing and lowering registries, which the first
+    compiled function a process calls pays for (about 0.3 s here), by calling one small cached
+    function. A worker does this before it forks its pool, so each pool process starts with them."""
+    import solver.fe.modal_model
+    import solver.fe.static
+    import solver.ride.driver
+    import solver.ride.formulation
+    import solver.ride.spatial.ride  # noqa: F401
+    from solver.rail.streams import child_states
+
+    child_states(0, (), 0, 1)
+
+
 def run_chunk(
     case_document: dict,
     chunk: Chunk,
