@@ -214,7 +214,7 @@ def _start_warm_up(spec, base_dir: Path):
     The garbage collector is off from here until the warm-up is done, and then what exists is frozen:
     the modules, numba's registries, the model and its modes live as long as the process, and a full
     collection walking them took 0.1-0.15 s holding the GIL, which stopped every worker thread
-    (docs/scale.md, "Where a study's time goes")."""
+    (docs/design.md §8, "Where a study's time goes")."""
     import threading
 
     def warm() -> None:

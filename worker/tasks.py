@@ -243,7 +243,7 @@ _LOOP: RecoveryLoop | None = None
 def _preload_before_forking(**_):
     """In the worker's main process, before it forks its pool: what every chunk loads (``preload``),
     then ``gc.freeze``, so the pool processes start with it and none of their collections walks it
-    (a full collection over numba's registries took 0.1-0.15 s: docs/scale.md)."""
+    (a full collection over numba's registries took 0.1-0.15 s: docs/design.md §8)."""
     preload()
     gc.freeze()
 
