@@ -84,7 +84,11 @@ def json_safe(value: Any, where: str = "value", *, nonfinite_as_null: bool = Tru
     if isinstance(value, Mapping):
         return {str(k): json_safe(v, f"{where}.{k}", **kw) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [json_safe(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)]
+        # A finite float is taken as it is, without a call or its location's string: a study's tables
+        # hold ~10⁵ of them (the exceedance curves), and formatting "where" for each took seconds.
+        return [
+            v if type(v) is float and v - v == 0.0 else json_safe(v, f"{where}[{i}]", **kw) for i, v in enumerate(value)
+        ]
     if isinstance(value, np.ndarray):
         return json_safe(value.tolist(), where, **kw)
     if isinstance(value, np.generic):

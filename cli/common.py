@@ -37,7 +37,9 @@ def load_structural_model(path: str, *, skip_unsupported: bool = False):
 
 
 def print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=None, separators=(",", ":"), allow_nan=False)
+    # json.dumps, not json.dump: only the one-shot encoder is the compiled one (a study's tables, with
+    # ~10⁵ numbers, took 1.8 s through json.dump's pure-Python chunks).
+    sys.stdout.write(json.dumps(obj, indent=None, separators=(",", ":"), allow_nan=False))
     sys.stdout.write("\n")
 
 

@@ -328,3 +328,15 @@ def test_model_arrays_are_artifacts_of_the_model(archive):
     np.testing.assert_array_equal(archive.arrays.read(first.content_hash, "frequencies"), modes["frequencies"])
     with pytest.raises(ValueError, match="exactly one"):
         archive.attach_arrays(modes, "mode-shapes")
+
+
+def test_json_safe_unwraps_numpy_nulls_nonfinite_results_and_names_where_an_input_is_not_json():
+    from archive.identity import json_safe
+
+    value = {"a": [1.5, float("nan"), np.float64(2.5), True, 3, [float("inf"), -0.0]], "b": np.array([[1.0, np.nan]])}
+    assert json_safe(value) == {"a": [1.5, None, 2.5, True, 3, [None, -0.0]], "b": [[1.0, None]]}
+    assert type(json_safe(value)["a"][2]) is float and json_safe(value)["a"][3] is True
+    with pytest.raises(ValueError, match=r"spec\.a\[1\]\[1\]: inf is not a JSON number"):
+        json_safe({"a": [1.0, [2.0, float("inf")]]}, "spec", nonfinite_as_null=False)
+    with pytest.raises(TypeError, match=r"spec\.c\[1\]: object is not a JSON value"):
+        json_safe({"c": [1.0, object()]}, "spec")
