@@ -56,9 +56,13 @@ def job_of(archive: Archive, study: StudyRecord, celery=None) -> Job:
     return _job(archive, archive.study_state(study.id, _KINDS, study=study), celery)
 
 
-def job_by_id(archive: Archive, study_id: int, celery=None) -> Job:
-    """The job of study ``study_id``, study and progress read together (a status poll)."""
-    return _job(archive, archive.study_state(study_id, _KINDS), celery)
+def job_by_id(archive: Archive, study_id: int, celery=None, *, visible=lambda study: study) -> Job:
+    """The job of study ``study_id``, study and progress read together (a status poll).
+    ``visible(study)`` is asked of the study read, before anything is made of it: it raises for a
+    study the caller may not see (the poll's visibility check, without a second read of the study)."""
+    state = archive.study_state(study_id, _KINDS)
+    visible(state.study)
+    return _job(archive, state, celery)
 
 
 def _job(archive: Archive, state: StudyState, celery) -> Job:

@@ -59,6 +59,11 @@ def visible_study(archive: Archive, settings: ApiSettings, caller: Caller | None
         study = archive.get_study(study_id)
     except NotFoundError:
         study = None
+    return seen_study(settings, caller, study, study_id)
+
+
+def seen_study(settings: ApiSettings, caller: Caller | None, study: StudyRecord | None, study_id: int) -> StudyRecord:
+    """``study`` (the record read for ``study_id``, None when there is none), or 404 as ``visible_study``."""
     if study is None or not rules.sees_study(study, reader_of(settings, caller)):
         raise not_found(f"no study {study_id}")
     return study

@@ -17,7 +17,7 @@ from api.pagination import Cursor, fetch, link_next
 from api.problems import conflict, not_found, responses
 from api.routes.studies import RETRY_AFTER_S, check_owner
 from api.schemas import Job, Page
-from api.visibility import OwnerQuery, owner_filter, reader_of, visible_study
+from api.visibility import OwnerQuery, owner_filter, reader_of, seen_study, visible_study
 from archive.records import StudyStatus
 from archive.store import NotFoundError
 
@@ -59,9 +59,8 @@ def get_job(
     job_id: ResourceId,
 ) -> Job:
     """Status, progress (rides done of total, rate), timestamps, error and links to the results."""
-    visible_study(archive, settings, caller, job_id)
     try:
-        job = job_by_id(archive, job_id, celery)
+        job = job_by_id(archive, job_id, celery, visible=lambda study: seen_study(settings, caller, study, job_id))
     except NotFoundError:
         raise not_found(f"no study {job_id}") from None
     if job.status in ("queued", "running"):
