@@ -99,9 +99,10 @@ def strain_energies(prepared, peak_accelerations: np.ndarray) -> np.ndarray:
         return np.full((R, S), np.nan)
     G = _mass_point_flexibility(model, tuple(modal.grids), tuple(sorted(prepared.slipper_grids.items())))
     system = prepared.system
-    # Eq. (41): P_i = −m_i (node_matrix · η̈), for all realizations and slippers at once.
-    P = -system.masses[None, None, :] * np.einsum("nd,rsd->rsn", system.node_matrix, peak_accelerations)
-    return 0.5 * np.einsum("rsn,nm,rsm->rs", P, G, P)
+    # Eq. (41): P_i = −m_i (node_matrix · η̈), for all realizations and slippers at once; then ½ Pᵀ G P
+    # as one product with G (a three-operand einsum loops in C without BLAS: 4 ms of a chunk).
+    P = -system.masses * (peak_accelerations @ system.node_matrix.T)
+    return 0.5 * np.einsum("rsn,rsn->rs", P @ G, P)
 
 
 # The 3-D ride's chunk arrays (formulation: complete): the same names, read in every direction, and
