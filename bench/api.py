@@ -1,6 +1,6 @@
 """Load on the HTTP API and throughput through the queue, against the CLI path.
 
-    .venv/bin/python bench/api.py [--clients 50] [--client-processes 5] [--seconds 30] [--workers 2] [--rides 6000]
+    .venv/bin/python bench/api.py [--clients 50] [--client-processes 5] [--seconds 30] [--think 0] [--workers 2] [--rides 6000]
                                   [--database sqlite|postgresql|postgresql://…] [--load-only | --throughput-only]
 
 Starts its own stack on this machine (redis-server on a free port, ``sledyne serve`` with one
@@ -11,8 +11,13 @@ instead), dropped afterwards), then:
 
 1. **Load**: ``--clients`` concurrent clients, each submitting a small study (the bundled sled, a
    few short rides; a distinct name per submission, so each is a new study) and polling its job
-   every ``--poll`` seconds until it is done, for ``--seconds``. Prints throughput and p50/p99
-   latency of the submit and status calls, and the rides the queue got through meanwhile.
+   every ``--poll`` seconds until it is done, then waiting ``--think`` seconds before its next
+   submission (the clients' first submissions spread over that interval), for ``--seconds``. Prints
+   throughput and p50/p99 latency of the submit and status calls, and the rides the queue got through
+   meanwhile. With no think time (the default) the clients form a closed loop that keeps the API
+   saturated: each call then waits for the ones ahead of it, and its latency is the clients' number
+   over the throughput (Little's law), whatever one call costs; ``--think`` gives the latency at the
+   load that many users thinking that long between studies offer.
 2. **Throughput**: one ensemble study of ``--rides`` thesis rides (2.001 s at 24,000 in/s) of the
    bundled sled through the API and the workers, and the same study through ``sledyne study`` with
    as many worker threads; rides/s of each, as a fraction of the kernel's own (``bench/ride.py``'s
@@ -204,10 +209,19 @@ async def wait_healthy(client, deadline: float) -> None:
 
 
 async def load(
-    url: str, key: str, model: str, clients: int, seconds: float, poll: float, realizations: int, first: int = 0
+    url: str,
+    key: str,
+    model: str,
+    clients: int,
+    seconds: float,
+    poll: float,
+    realizations: int,
+    first: int = 0,
+    think: float = 0.0,
+    of: int = 1,
 ) -> dict:
-    """``clients`` clients (numbered from ``first``: their studies' names differ across processes) on
-    one event loop."""
+    """``clients`` clients (numbered from ``first`` of ``of`` in all: their studies' names differ across
+    processes, and their first submissions are spread over ``think``) on one event loop."""
     import httpx
 
     submit_ms, status_ms, finished, rides, errors, failures = [], [], [], [0], {}, []
@@ -218,6 +232,7 @@ async def load(
         async def one(c: int):
             c += first
             n = 0
+            await asyncio.sleep(think * c / of)
             while time.monotonic() < deadline:
                 doc = study(model, f"load-{c}-{n}", realizations=realizations, chunk=realizations, duration=0.05)
                 n += 1
@@ -249,6 +264,8 @@ async def load(
                         finished.append(job["status"])
                         rides[0] += job["progress"]["done"]
                         break
+                if think:
+                    await asyncio.sleep(max(0.0, min(think, deadline - time.monotonic())))
 
         t0 = time.perf_counter()
         await asyncio.gather(*(one(c) for c in range(clients)))
@@ -296,7 +313,7 @@ def load_part(args: tuple) -> dict:
     return asyncio.run(load(*args))
 
 
-def load_processes(url, key, model, clients, seconds, poll, realizations, processes) -> dict:
+def load_processes(url, key, model, clients, seconds, poll, realizations, processes, think=0.0) -> dict:
     """The clients spread over ``processes`` event loops. One Python loop serving 50 httpx clients
     is itself a queue: at 200 requests/s it spent over half a core on the clients and delayed their
     responses by hundreds of ms (measured: status p99 720 ms seen by the clients against 46 ms spent
@@ -305,7 +322,8 @@ def load_processes(url, key, model, clients, seconds, poll, realizations, proces
 
     shares = [clients // processes + (i < clients % processes) for i in range(processes)]
     firsts = [sum(shares[:i]) for i in range(processes)]
-    jobs = [(url, key, model, n, seconds, poll, realizations, f) for n, f in zip(shares, firsts, strict=True) if n]
+    jobs = [(url, key, model, n, seconds, poll, realizations, f, think, clients)
+            for n, f in zip(shares, firsts, strict=True) if n]  # fmt: skip
     with ProcessPoolExecutor(len(jobs)) as pool:
         parts = list(pool.map(load_part, jobs))
     return {
@@ -332,6 +350,9 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=30.0, help="length of the load phase")
     p.add_argument("--client-processes", type=int, default=5, help="processes the clients are spread over")
     p.add_argument("--poll", type=float, default=0.25, help="seconds between a client's status calls")
+    p.add_argument(
+        "--think", type=float, default=0.0, help="seconds a client waits after its job is done (0: a saturating loop)"
+    )
     p.add_argument("--load-realizations", type=int, default=2, help="rides per case of each load study (2 cases)")
     p.add_argument("--workers", type=int, default=2, help="worker processes (queue) and CLI worker threads")
     p.add_argument(
@@ -372,6 +393,7 @@ def main(argv=None) -> int:
         "workers": args.workers,
         "api_workers": args.api_workers,
         "poll_s": args.poll,
+        "think_s": args.think,
         "client_processes": args.client_processes,
         "worker_nice": args.worker_nice,
         "cpus": os.cpu_count(),
@@ -395,7 +417,7 @@ def main(argv=None) -> int:
 
         api_cpu_before = process_tree_cpu_s(stack.procs[1].pid)
         result = load_processes(stack.url, stack.key, model, args.clients, args.seconds, args.poll,
-                                args.load_realizations, args.client_processes)  # fmt: skip
+                                args.load_realizations, args.client_processes, args.think)  # fmt: skip
         api_cpu = process_tree_cpu_s(stack.procs[1].pid) - api_cpu_before
         s, st = result["submit_ms"], result["status_ms"]
         out["load"] = {
@@ -510,7 +532,8 @@ def report(args, out: dict) -> int:
 
 def report_load(args, out: dict, ld: dict) -> None:
     print(
-        f"load: {args.clients} clients ({args.client_processes} processes) polling every {args.poll:g} s for "
+        f"load: {args.clients} clients ({args.client_processes} processes) polling every {args.poll:g} s, thinking "
+        f"{args.think:g} s between studies, for "
         f"{ld['seconds']:.1f} s; {args.api_workers} API and {args.workers} worker process(es) (nice {args.worker_nice}), "
         f"{out['cpus']} CPUs, {out['database']}; load average {out['load_average'][0]:.2f} before, "
         f"{out['load_average_after'][0]:.2f} after"
