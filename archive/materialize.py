@@ -15,9 +15,18 @@ from archive.references import MODEL_FIELDS, is_model_ref, referenced_hash
 from archive.store import Archive
 from solver.fe.io import FORMAT_SUFFIX
 
+# (data directory, content hash) -> the file written for it. A content hash names the same bytes for
+# ever, so once its file exists its row (the whole document) need not be read again: every chunk a
+# worker rides and every case a submission checks asked for it.
+_MATERIALIZED: dict[tuple[str, str], Path] = {}
+
 
 def materialize_model(archive: Archive, content_hash: str) -> Path:
     """The model document as a local file (written once per content hash, atomically)."""
+    key = (str(archive.settings.data_dir), content_hash)
+    known = _MATERIALIZED.get(key)
+    if known is not None and known.is_file():
+        return known
     record = archive.get_model(content_hash)
     cache = Path(archive.settings.data_dir) / "models"
     cache.mkdir(parents=True, exist_ok=True)
@@ -28,6 +37,7 @@ def materialize_model(archive: Archive, content_hash: str) -> Path:
         with os.fdopen(fd, "w") as f:
             f.write(record.document)
         os.replace(temp, path)
+    _MATERIALIZED[key] = path
     return path
 
 

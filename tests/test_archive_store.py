@@ -340,3 +340,19 @@ def test_json_safe_unwraps_numpy_nulls_nonfinite_results_and_names_where_an_inpu
         json_safe({"a": [1.0, [2.0, float("inf")]]}, "spec", nonfinite_as_null=False)
     with pytest.raises(TypeError, match=r"spec\.c\[1\]: object is not a JSON value"):
         json_safe({"c": [1.0, object()]}, "spec")
+
+
+def test_a_materialized_model_is_read_from_its_row_once_and_written_again_if_its_file_goes(archive, monkeypatch):
+    from archive.materialize import materialize_model
+
+    text = "$ a deck\nGRID,1,,0.,0.,0.\n"
+    record = archive.put_model(text, "bdf", title="deck.bdf")
+    reads = []
+    real = archive.get_model
+    monkeypatch.setattr(archive, "get_model", lambda h: reads.append(h) or real(h))
+    path = materialize_model(archive, record.content_hash)
+    assert path.read_text() == text and materialize_model(archive, record.content_hash) == path
+    assert reads == [record.content_hash]  # the second asked nothing of the database
+    path.unlink()
+    assert materialize_model(archive, record.content_hash).read_text() == text
+    assert len(reads) == 2
