@@ -187,13 +187,12 @@ def preload() -> None:
     ``run_chunk`` imports when called, and numba's typing and lowering registries, which the first
     compiled function a process calls pays for (about 0.3 s here), by calling one small cached
     function. A worker does this before it forks its pool, so each pool process starts with them."""
-    import solver.fe.modal_model
-    import solver.fe.static
-    import solver.ride.driver
-    import solver.ride.formulation
-    import solver.ride.spatial.ride  # noqa: F401
+    import importlib
+
     from solver.rail.streams import child_states
 
+    for module in ("fe.modal_model", "fe.static", "ride.driver", "ride.formulation", "ride.spatial.ride"):
+        importlib.import_module(f"solver.{module}")
     child_states(0, (), 0, 1)
 
 
