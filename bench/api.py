@@ -502,6 +502,7 @@ def throughput(args, stack, model: str, tmp: Path, out: dict) -> int:
     out["kernel_rides_per_s"], out["kernel_rides_per_s_before_after"] = max(kernel), kernel
     for name in ("queue", "cli"):
         out[name]["over_kernel"] = out[name]["rides_per_s"] / max(kernel)
+        out[name]["over_kernel_mean"] = out[name]["rides_per_s"] / (sum(kernel) / len(kernel))
     return report(args, out)
 
 
@@ -522,7 +523,8 @@ def report(args, out: dict) -> int:
         r = out[name]
         print(
             f"{name + ':':<7} {r['rides']} rides in {r['runs']} chunks, {r['wall_s']:.2f} s, {r['rides_per_s']:,.0f} rides/s "
-            f"({r['over_kernel']:.2f} of the kernel), solver {100 * r['solver_share']:.0f} % of worker time"
+            f"({r['over_kernel']:.2f} of the kernel, {r['over_kernel_mean']:.2f} of its mean), solver "
+            f"{100 * r['solver_share']:.0f} % of worker time"
         )
     print(f"queue / CLI rides/s: {out['queue']['rides_per_s'] / out['cli']['rides_per_s']:.2f}; kernel (bench/ride.py's "
           f"ensemble, this process, before / after): {' / '.join(f'{k:,.0f}' for k in out['kernel_rides_per_s_before_after'])} "

@@ -10,7 +10,9 @@ thesis baseline ride, 256 rails drawn beforehand, all cores, the best of 3), bef
 after each ensemble run, and each ensemble run's rides/s as a fraction of the better of the two
 kernel figures beside it; ``study_over_kernel`` is the median of those (issue 18's target: at least
 0.85). The development host's speed drifts by a third within minutes, which is why each run is set
-against the kernel measured next to it: compare only figures of one run.
+against the kernel measured next to it: compare only figures of one run. Against the better of the
+two the ratio is low whenever the host's speed changed between them, so the median against their
+mean (``study_over_kernel_mean``) is printed beside it.
 
 Run: ``.venv/bin/python bench/study.py [--workers N] [--ensemble-only] [--repeat N] [--json]``.
 """
@@ -100,6 +102,7 @@ def main() -> None:
     figures = {}
     kernel = [kernel_rides_per_s()]
     ratios = []  # each ensemble run against the better of the kernel figures just before and after it
+    ratios_mean = []  # … and against their mean
     names = ["thesis_ensemble"] * max(1, args.repeat)
     if not args.ensemble_only:
         names.insert(0, "thesis_study")
@@ -117,8 +120,10 @@ def main() -> None:
             if name == "thesis_ensemble":
                 kernel.append(kernel_rides_per_s())
                 ratios.append(rides / doc["elapsed_s"] / max(kernel[-2:]))
+                ratios_mean.append(rides / doc["elapsed_s"] / np.mean(kernel[-2:]))
                 print(
-                    f"  kernel before / after it: {kernel[-2]:,.0f} / {kernel[-1]:,.0f} rides/s: {ratios[-1]:.2f} of the better"
+                    f"  kernel before / after it: {kernel[-2]:,.0f} / {kernel[-1]:,.0f} rides/s: {ratios[-1]:.2f} of the better, "
+                    f"{ratios_mean[-1]:.2f} of their mean"
                 )
             if name in figures and figures[name]["study_s"] <= doc["elapsed_s"]:
                 continue  # a repeat that was no faster
@@ -135,11 +140,14 @@ def main() -> None:
     figures["kernel_rides_per_s_measured"] = kernel
     figures["study_over_kernel_runs"] = ratios
     figures["study_over_kernel"] = float(np.median(ratios))
+    figures["study_over_kernel_mean_runs"] = ratios_mean
+    figures["study_over_kernel_mean"] = float(np.median(ratios_mean))
     print(
         "kernel (bench/ride.py's ensemble, this process, before, between and after the runs): "
         + " / ".join(f"{k:,.0f}" for k in kernel)
         + f" rides/s; the ensemble study reaches {figures['study_over_kernel']:.2f} of the kernel (the median of its "
-        "runs, each against the better kernel figure beside it; target 0.85)"
+        f"runs, each against the better kernel figure beside it; target 0.85), {figures['study_over_kernel_mean']:.2f} "
+        "against their mean"
     )
     overhead = max(0.0, 1.0 - ens["solver_s_summed_over_workers"] / ens["worker_busy_s"])
     figures["archive_overhead_fraction"] = overhead
