@@ -1,14 +1,17 @@
-"""``sledyne study SPEC``: run a study on this machine, in worker threads, into an archive.
+"""``sledyne study SPEC``: run a study on this machine, in worker processes, into an archive.
 
 The study is submitted to the archive at ``--out`` (idempotent: the same spec is the same study,
-so an interrupted run resumes where it stopped), worker threads of this process execute its chunks
-(the same task body the Celery workers run), a progress line follows them, and the reduce step
-writes the per-realization Parquet table and prints the summary tables.
+so an interrupted run resumes where it stopped), worker processes execute its chunks (the same task
+body the Celery workers run), a progress line follows them, and the reduce step writes the
+per-realization Parquet table and prints the summary tables.
 
-Why threads, not processes: the ride kernel runs without the GIL, so threads ride in parallel as
-processes would, but they share one copy of the model, its modes and the loaded kernels. Worker
-processes each paid about a second for imports, kernels and modes before their first ride, a
-sixth of the 6,000-ride thesis ensemble's time (docs/design.md §8, "Study throughput").
+Why forked processes: they are forked once the warm-up is done, so each starts with the modules,
+numba's registries and kernels, the model and its modes already loaded (spawned worker processes
+each paid about a second for those before their first ride), and they share no GIL. Worker threads
+of one process, which rode the kernel in parallel too, waited on each other's Python between
+kernel calls: alternated on the thesis ensemble, forked processes reached 0.83 of the kernel, threads
+0.68 (docs/design.md §8, "Where a study's time goes"). Where ``fork`` is not the platform's safe
+default (anything but Linux) the workers are threads of this process.
 
 ``sledyne study delete ID`` deletes a finished or canceled study from the archive at ``--out``
 with the retention of ``DELETE /api/v1/studies/{id}`` (``Archive.delete_study``, docs/service.md):
@@ -20,6 +23,7 @@ file named ``delete`` is given as ``./delete``.)
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import sys
@@ -45,7 +49,11 @@ def register(sub) -> None:
         "--out", default=None, help=f"archive directory (default: SLEDYNE_DATA_DIR, else {DEFAULT_DATA_DIR})"
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="worker threads (default: the CPU count; 0 = this thread alone)"
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes, forked from this one (threads of it off Linux); default: the CPU count; 0 = this "
+        "process alone",
     )
     p.add_argument("--json", action="store_true", help="print the tables as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -84,10 +92,15 @@ def load_study_spec(path: Path):
         raise UserError(f"{path}: not YAML/JSON: {exc}") from None
 
 
-def _work_in_threads(archive, study_id: int, workers: int, poll) -> None:
+# Forked worker processes where fork is the platform's own safe choice; threads of this process elsewhere.
+FORK_WORKERS = sys.platform.startswith("linux")
+
+
+def _work_in_threads(archive, study_id: int, workers: int, poll, warm_up=None) -> None:
     """Execute the study's runs in ``workers`` threads (each rides with one kernel thread, a lone
     worker with all cores), calling ``poll()`` every quarter second until they are done; a thread's
-    error is raised here."""
+    error is raised here. (``warm_up``: the threads do not wait for it; they wait for what they need
+    of it, the model, in ``solver.fe.model_cache``.)"""
     import threading
 
     from archive.execute import work, worker_name
@@ -110,6 +123,49 @@ def _work_in_threads(archive, study_id: int, workers: int, poll) -> None:
             t.join(0.25 / len(threads))
     if errors:
         raise errors[0]
+
+
+def _work_in_processes(archive, study_id: int, workers: int, poll, warm_up) -> None:
+    """Execute the study's runs in ``workers`` processes forked from this one once its warm-up is
+    done, calling ``poll()`` every quarter second until they are done; a process that fails is
+    reported here with its exit status. Each inherits the loaded modules, numba's registries and
+    kernels, the model and its modes, and rides with one kernel thread; the archive opens
+    connections of its own in each (``Archive._check_process``)."""
+    import multiprocessing
+
+    if workers == 1:  # one worker: this process, with every core for its kernel
+        return _work_in_threads(archive, study_id, 1, poll)
+    warm_up.join()
+    context = multiprocessing.get_context("fork")
+    parent = os.getpid()
+    procs = [context.Process(target=_worker_process, args=(archive, study_id, parent), daemon=True)
+             for _ in range(workers)]  # fmt: skip
+    for p in procs:
+        p.start()
+    while any(p.is_alive() for p in procs):
+        poll()
+        for p in procs:
+            p.join(0.25 / len(procs))
+    failed = [p for p in procs if p.exitcode != 0]
+    if failed:
+        codes = ", ".join(str(p.exitcode) for p in failed)
+        raise UserError(f"{len(failed)} of {workers} worker processes failed (exit status {codes}); see above")
+
+
+def _worker_process(archive, study_id: int, parent: int) -> None:
+    """A forked worker (named host:pid, its own pid): the runs it can claim. It is killed with the
+    process that forked it (Linux's PR_SET_PDEATHSIG) rather than left working alone; its claimed
+    run is then requeued by the next ``sledyne study`` of the spec (``_requeue_dead_local_runs``)."""
+    import ctypes
+    import signal
+
+    from archive.execute import work
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it died before that took effect
+        os._exit(1)
+    work(archive, study_id=study_id, threads=1)
 
 
 def _requeue_dead_local_runs(archive, study_id: int) -> int:
@@ -259,7 +315,8 @@ def run_study(args) -> int:
 
             work(archive, study_id=study.id)
         else:
-            _work_in_threads(archive, study.id, workers, lambda: _progress(archive, study.id, t0, total, args.quiet))
+            work_in = _work_in_processes if FORK_WORKERS else _work_in_threads
+            work_in(archive, study.id, workers, lambda: _progress(archive, study.id, t0, total, args.quiet), warm_up)
         done, failed = _progress(archive, study.id, t0, total, args.quiet, final=True)
         elapsed = time.perf_counter() - t0
         if not args.quiet:

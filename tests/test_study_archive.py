@@ -137,11 +137,13 @@ def _cli_study(doc: dict, tmp_path, name: str, workers: str):
     return subprocess.run([*cmd, "--json"], capture_output=True, text=True), out
 
 
-def test_cli_worker_threads_ride_what_one_thread_rides_each_chunk_once(tmp_path):
-    """``sledyne study`` executes its chunks in worker threads of its process by default: the same
-    arrays as in the calling thread (--workers 0), every chunk claimed once under a thread's own
-    worker name, and a case that cannot run failed with its reason (exit 1)."""
-    doc = small_study(realizations=4, chunk=1)  # 2 cases × 4 chunks for 3 threads
+def test_cli_worker_processes_ride_what_one_process_rides_each_chunk_once(tmp_path):
+    """``sledyne study`` executes its chunks in worker processes forked from it (threads of it off
+    Linux): the same arrays as in the calling process (--workers 0), every chunk claimed once under a
+    worker's own name, and a case that cannot run failed with its reason (exit 1)."""
+    from cli.study import FORK_WORKERS
+
+    doc = small_study(realizations=4, chunk=1)  # 2 cases × 4 chunks for 3 workers
     threaded, out_threads = _cli_study(doc, tmp_path, "threads", "3")
     alone, out_alone = _cli_study(doc, tmp_path, "alone", "0")
     assert threaded.returncode == alone.returncode == 0, threaded.stderr + alone.stderr
@@ -153,9 +155,17 @@ def test_cli_worker_threads_ride_what_one_thread_rides_each_chunk_once(tmp_path)
             results.append(collect(a, study.id))
     for done in runs:
         assert len(done) == 8 and all(r.status == RunStatus.SUCCEEDED and r.attempt == 1 for r in done)
-    # host:pid.i: one process, the threads 0, 1 and 2 (which of them took a chunk is the scheduler's)
+    # host:pid for each of up to 3 forked processes; host:pid.i for threads 0, 1 and 2 of one process
+    # (which of them took a chunk is the scheduler's)
     names = {r.worker.rpartition(":")[2] for r in runs[0]}
-    assert len({n.partition(".")[0] for n in names}) == 1 and {n.partition(".")[2] for n in names} <= {"0", "1", "2"}
+    if FORK_WORKERS:
+        assert 1 <= len(names) <= 3 and all(n.isdigit() for n in names)
+    else:
+        assert len({n.partition(".")[0] for n in names}) == 1 and {n.partition(".")[2] for n in names} <= {
+            "0",
+            "1",
+            "2",
+        }
     for a, b in zip(*(r.cases for r in results), strict=True):
         for name in ("peak_force", "strain_energy", "peak_accelerations", "realization"):
             np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
@@ -189,3 +199,24 @@ def test_the_cli_warm_up_turns_collection_back_on_and_freezes_what_it_loaded(tmp
     assert gc.isenabled()
     assert gc.get_freeze_count() > frozen
     gc.unfreeze()  # this test process is not a study's: leave its collector as it was
+
+
+def test_worker_threads_ride_what_one_thread_rides_each_chunk_once(archive, tmp_path):
+    """The workers off Linux, threads of one process (``cli.study._work_in_threads``): the same arrays
+    as one thread alone, every chunk claimed once, under the names host:pid.0 … .2."""
+    from cli.study import _work_in_threads
+
+    study, _ = submit_small(archive, tmp_path, realizations=4, chunk=1)
+    _work_in_threads(archive, study.id, 3, lambda: None)
+    alone = Archive.open(ArchiveSettings(data_dir=tmp_path / "alone"))
+    try:
+        other, _ = submit_small(alone, tmp_path, realizations=4, chunk=1)
+        work(alone, study_id=other.id)
+        runs = [m.run for m in archive.study_runs(study.id)]
+        assert len(runs) == 8 and all(r.status == RunStatus.SUCCEEDED and r.attempt == 1 for r in runs)
+        assert {r.worker.rpartition(".")[2] for r in runs} <= {"0", "1", "2"}
+        for a, b in zip(collect(archive, study.id).cases, collect(alone, other.id).cases, strict=True):
+            for name in ("peak_force", "strain_energy", "peak_accelerations", "realization"):
+                np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
+    finally:
+        alone.close()
