@@ -20,7 +20,7 @@ instead), dropped afterwards), then:
    load that many users thinking that long between studies offer.
 2. **Throughput**: one ensemble study of ``--rides`` thesis rides (2.001 s at 24,000 in/s) of the
    bundled sled through the API and the workers, and the same study through ``sledyne study`` with
-   as many worker threads; rides/s of each, as a fraction of the kernel's own (``bench/ride.py``'s
+   as many workers; rides/s of each, as a fraction of the kernel's own (``bench/ride.py``'s
    ensemble figure, measured in this process before and after: issue 18's targets are 0.8 through
    the queue, 0.85 for the CLI), and the share of the workers' time spent in the solver (the rest is
    queue and archive overhead: claiming, heartbeats, storing results, messages).
@@ -354,7 +354,7 @@ def main(argv=None) -> int:
         "--think", type=float, default=0.0, help="seconds a client waits after its job is done (0: a saturating loop)"
     )
     p.add_argument("--load-realizations", type=int, default=2, help="rides per case of each load study (2 cases)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (queue) and CLI worker threads")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (queue and CLI)")
     p.add_argument(
         "--worker-nice", type=int, default=DEFAULT_NICE, help="niceness of the worker (sledyne worker --nice)"
     )
