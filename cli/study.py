@@ -96,11 +96,18 @@ def load_study_spec(path: Path):
 FORK_WORKERS = sys.platform.startswith("linux")
 
 
-def _work_in_threads(archive, study_id: int, workers: int, poll, warm_up=None) -> None:
+def _follow(workers: list, poll) -> None:
+    """Call ``poll()`` every quarter second until every worker (a thread or a process) has ended."""
+    while any(w.is_alive() for w in workers):
+        poll()
+        for w in workers:
+            w.join(0.25 / len(workers))
+
+
+def _work_in_threads(archive, study_id: int, workers: int, poll) -> None:
     """Execute the study's runs in ``workers`` threads (each rides with one kernel thread, a lone
     worker with all cores), calling ``poll()`` every quarter second until they are done; a thread's
-    error is raised here. (``warm_up``: the threads do not wait for it; they wait for what they need
-    of it, the model, in ``solver.fe.model_cache``.)"""
+    error is raised here."""
     import threading
 
     from archive.execute import work, worker_name
@@ -117,10 +124,7 @@ def _work_in_threads(archive, study_id: int, workers: int, poll, warm_up=None) -
     threads = [threading.Thread(target=body, args=(f"{worker_name()}.{i}",), daemon=True) for i in range(workers)]
     for t in threads:
         t.start()
-    while any(t.is_alive() for t in threads):
-        poll()
-        for t in threads:
-            t.join(0.25 / len(threads))
+    _follow(threads, poll)
     if errors:
         raise errors[0]
 
@@ -133,8 +137,6 @@ def _work_in_processes(archive, study_id: int, workers: int, poll, warm_up) -> N
     connections of its own in each (``Archive._check_process``)."""
     import multiprocessing
 
-    if workers == 1:  # one worker: this process, with every core for its kernel
-        return _work_in_threads(archive, study_id, 1, poll)
     warm_up.join()
     context = multiprocessing.get_context("fork")
     parent = os.getpid()
@@ -142,10 +144,7 @@ def _work_in_processes(archive, study_id: int, workers: int, poll, warm_up) -> N
              for _ in range(workers)]  # fmt: skip
     for p in procs:
         p.start()
-    while any(p.is_alive() for p in procs):
-        poll()
-        for p in procs:
-            p.join(0.25 / len(procs))
+    _follow(procs, poll)
     failed = [p for p in procs if p.exitcode != 0]
     if failed:
         codes = ", ".join(str(p.exitcode) for p in failed)
@@ -315,8 +314,11 @@ def run_study(args) -> int:
 
             work(archive, study_id=study.id)
         else:
-            work_in = _work_in_processes if FORK_WORKERS else _work_in_threads
-            work_in(archive, study.id, workers, lambda: _progress(archive, study.id, t0, total, args.quiet), warm_up)
+            poll = lambda: _progress(archive, study.id, t0, total, args.quiet)  # noqa: E731
+            if FORK_WORKERS and workers > 1:
+                _work_in_processes(archive, study.id, workers, poll, warm_up)
+            else:  # one worker is this process, with every core for its kernel
+                _work_in_threads(archive, study.id, workers, poll)
         done, failed = _progress(archive, study.id, t0, total, args.quiet, final=True)
         elapsed = time.perf_counter() - t0
         if not args.quiet:

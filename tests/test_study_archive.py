@@ -180,21 +180,34 @@ def test_cli_worker_processes_ride_what_one_process_rides_each_chunk_once(tmp_pa
 
 
 @pytest.mark.parametrize("grid", [61, 99999], ids=["rides", "fails"])
-def test_the_cli_warm_up_turns_collection_back_on_and_freezes_what_it_loaded(tmp_path, grid):
+def test_the_cli_warm_up_turns_collection_back_on_and_freezes_what_it_loaded(tmp_path, grid, monkeypatch):
     """``sledyne study``'s warm-up turns the garbage collector off while it loads what lives as long
     as the process, then freezes that and turns collection on again, whether its ride succeeds or the
     spec cannot ride (the workers report that error on the real chunk)."""
     import gc
+    import threading
 
+    import solver.study.ensemble
     from cli.study import _start_warm_up
 
     doc = small_study(realizations=2)
     doc["base"]["slippers"]["grids"]["F1"] = grid
     frozen = gc.get_freeze_count()
+    riding, go_on = threading.Event(), threading.Event()
+    ride = solver.study.ensemble.run_chunk
+
+    def held_ride(*args, **kwargs):  # the warm-up's ride, held until the collector has been looked at
+        riding.set()
+        go_on.wait(30)
+        return ride(*args, **kwargs)
+
+    monkeypatch.setattr(solver.study.ensemble, "run_chunk", held_ride)
     thread = _start_warm_up(StudySpec.model_validate(doc), tmp_path)
     try:
-        assert not gc.isenabled() or not thread.is_alive()
+        assert riding.wait(30)
+        assert not gc.isenabled()  # off while the warm-up loads
     finally:
+        go_on.set()
         thread.join()
     assert gc.isenabled()
     assert gc.get_freeze_count() > frozen

@@ -54,7 +54,7 @@ class SeedRecord:
 class HeightsBuffer:
     """Storage lent to one profile after another: a worker riding chunk after chunk builds each
     chunk's heights in the same memory instead of a fresh (realizations, tracks, stations) array
-    (40 MB for 256 thesis rides on four tracks), whose pages the kernel must find and zero again
+    (40 MB for 256 thesis rides on four tracks), whose pages the operating system must find and zero again
     for every chunk; measured, that was most of a chunk's rail time (docs/design.md §8).
 
     The lender's promise: a profile built in it is done with before the next one is built."""
